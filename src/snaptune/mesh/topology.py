@@ -1,4 +1,4 @@
-"""Element faces, boundary extraction and face lookup for the core mesh type.
+r"""Element faces, boundary extraction and face lookup for the core mesh type.
 
 Face tables list each face of an element with its nodes ordered so that the right-hand
 normal points *out of* the element (for a positively oriented element), together with its

@@ -1,4 +1,4 @@
-"""Analytic shape of the aortic root in the template frame (mm, radians).
+r"""Analytic shape of the aortic root in the template frame (mm, radians).
 
     z
     ^        ascending aorta, radius R_stj -> R_asc

@@ -1,0 +1,142 @@
+"""Command-line interface: argument parsing over the Python API, nothing more.
+
+Every command reports a bad input as one line ``error: …`` on stderr and exits with
+status 2; outputs are written atomically, so a failed command leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from . import __version__
+from .config import ConfigError, provenance
+from .io import MeshReadError, read_vtu, write_vtu
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="snaptune: simulation-ready volumetric meshes of the aortic root from cardiac CTA.",
+)
+
+#: exceptions that mean "the user's input is wrong" and deserve one clear line
+USER_ERRORS = (ConfigError, MeshReadError, ValueError, FileNotFoundError)
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code=2)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"snaptune {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+) -> None:
+    """snaptune command line."""
+
+
+@app.command()
+def template(
+    out: Path = typer.Option(..., "--out", help="Output mesh (.vtu); a .vtu.json sidecar is written beside it."),
+    variant: Optional[str] = typer.Option(None, help="tricuspid or bicuspid (default: tricuspid)."),
+    resolution: Optional[str] = typer.Option(None, help="coarse, standard or fine (default: standard)."),
+    config: Optional[Path] = typer.Option(None, "--config", help="YAML/JSON file of template parameters (mm, degrees)."),
+) -> None:
+    """Build the parametric hexahedral aortic-root template."""
+    from .evaluate import quality_report
+    from .template import TemplateParams, build_template
+
+    try:
+        if out.suffix != ".vtu":
+            raise ValueError(f"template output must be a .vtu file, got {out.name!r}")
+        overrides = {"variant": variant, "resolution": resolution}
+        if config is not None:
+            params = TemplateParams.from_file(config, **overrides)
+        else:
+            params = TemplateParams.create(**{k: v for k, v in overrides.items() if v is not None})
+        mesh = build_template(params)
+        write_vtu(mesh, out, provenance(params, command="template"))
+    except USER_ERRORS as err:
+        _fail(str(err))
+    q = quality_report(mesh)["all"]
+    typer.echo(
+        f"wrote {out} ({mesh.n_points} nodes, {mesh.n_cells} hexahedra, parts: {', '.join(mesh.component_names)}; "
+        f"scaled Jacobian mean {q['scaled_jacobian_mean']:.3f} min {q['scaled_jacobian_min']:.3f}, "
+        f"{q['inverted']} inverted)"
+    )
+
+
+@app.command()
+def quality(
+    mesh_path: Path = typer.Argument(..., metavar="MESH", help="Mesh (.vtu) to assess."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+) -> None:
+    """Print element quality per component: scaled Jacobian, inverted cells, skew, thickness."""
+    from .evaluate import format_report, quality_report
+
+    try:
+        report = quality_report(read_vtu(mesh_path))
+    except USER_ERRORS as err:
+        _fail(str(err))
+    typer.echo(json.dumps(report, indent=2) if as_json else format_report(report))
+
+
+@app.command()
+def export(
+    mesh_path: Path = typer.Argument(..., metavar="MESH", help="Mesh (.vtu) to export."),
+    fmt: str = typer.Option(..., "--format", help="inp, vtu, stl, obj, ply or usd."),
+    out: Path = typer.Option(..., "--out", help="Output file (a folder for stl/obj/ply: one file per part)."),
+    hex_element: Optional[str] = typer.Option(None, help="Abaqus hex element for inp: C3D8 (default), C3D8I or C3D8R."),
+    config: Optional[Path] = typer.Option(None, "--config", help="YAML/JSON export config (element type, materials)."),
+) -> None:
+    """Export a mesh for solvers (inp), viewers (vtu) and graphics engines (stl/obj/ply/usd)."""
+    from .export import ExportConfig, export_mesh
+
+    try:
+        overrides = {"hex_element": hex_element}
+        cfg = ExportConfig.from_file(config, **overrides) if config else ExportConfig.create(**{k: v for k, v in overrides.items() if v})
+        mesh = read_vtu(mesh_path)
+        written = export_mesh(mesh, fmt.lower(), out, cfg, provenance(cfg, command="export", source=str(mesh_path)))
+    except USER_ERRORS as err:
+        _fail(str(err))
+    for path in written:
+        typer.echo(f"wrote {path}")
+
+
+@app.command()
+def simulate(
+    mesh_path: Path = typer.Argument(..., metavar="MESH", help="Template-topology mesh (.vtu)."),
+    out: Path = typer.Option(..., "--out", help="Folder for the CalculiX job (inp, dat, frd, log)."),
+    pressure: float = typer.Option(10.0, help="Pressure on the leaflets' ventricular side (mmHg)."),
+    linear: bool = typer.Option(False, "--linear", help="Small-strain step instead of NLGEOM."),
+) -> None:
+    """Valve-opening check in CalculiX: fixed rings, pressure on the leaflets."""
+    from .simulate import SimulationError, run_valve_opening
+
+    try:
+        result = run_valve_opening(read_vtu(mesh_path), out, pressure_mmhg=pressure, nlgeom=not linear)
+    except (*USER_ERRORS, SimulationError) as err:
+        _fail(str(err))
+    typer.echo(f"CalculiX finished: max displacement {result.max_displacement:.4f} mm; results in {result.frd}")
+
+
+def run() -> None:  # console-script entry point
+    try:
+        app()
+    except KeyboardInterrupt:
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    run()

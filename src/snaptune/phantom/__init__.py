@@ -1,0 +1,1 @@
+"""Phantom stage: synthetic CTA cases with ground truth (filled by the phantom issue)."""

@@ -1,0 +1,1 @@
+"""Report stage: figures and summaries of results (filled by later issues)."""

@@ -1,0 +1,1 @@
+"""Snap stage: the network that deforms the template in one pass (filled by the snap issue)."""

@@ -1,0 +1,1 @@
+"""Tune stage: test-time optimisation of the snapped mesh (filled by the tune issue)."""

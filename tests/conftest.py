@@ -1,0 +1,41 @@
+"""Shared fixtures: templates are built once per session (they are deterministic)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from snaptune.mesh import CellBlock, Component, Mesh
+from snaptune.template import TemplateParams, build_template
+
+
+@pytest.fixture(scope="session")
+def template() -> Mesh:
+    return build_template(TemplateParams())
+
+
+@pytest.fixture(scope="session")
+def coarse_template() -> Mesh:
+    return build_template(TemplateParams(resolution="coarse"))
+
+
+UNIT_CUBE = np.array(
+    [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], dtype=np.float64
+)
+
+
+@pytest.fixture
+def mixed_mesh() -> Mesh:
+    """Two hexes (tissue) sharing a face plus one tetrahedron (calcium) on top."""
+    pts = np.concatenate([UNIT_CUBE, UNIT_CUBE[4:] + [0, 0, 1], [[0.5, 0.5, 2.8]]])
+    hexes = np.array([[0, 1, 2, 3, 4, 5, 6, 7], [4, 5, 6, 7, 8, 9, 10, 11]])
+    tet = np.array([[8, 9, 10, 12]])
+    return Mesh(
+        points=pts,
+        blocks=[CellBlock("hexahedron", hexes), CellBlock("tetra", tet)],
+        component=[0, 0, 1],
+        components=[Component("wall", base_faces=[[0, 3, 2, 1]]), Component("calcium_1", "calcium", [[8, 9, 12]])],
+        thickness_dir=[[0, 0, 1], [0, 0, 1], [0, 0, 0]],
+        node_sets={"bottom": [0, 1, 2, 3]},
+        surfaces={"top": [[1, 2]]},
+    )
