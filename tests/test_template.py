@@ -121,7 +121,7 @@ def test_base_surfaces_sets_and_thickness_directions(template):
     centred = pts[endo_ring] - pts[endo_ring].mean(axis=0)
     assert np.linalg.svd(centred, compute_uv=False)[-1] < 1e-9  # the endocardial cut is planar
     lv_nodes = np.unique(template.blocks[0].nodes[template.component == 4])
-    assert np.isin(bottom, lv_nodes).all() and pts[bottom, 2].max() < -20.0
+    assert np.isin(bottom, lv_nodes).all() and pts[endo_ring, 2].max() < -20.0
     for k in (1, 2, 3):
         assert len(template.surfaces[f"leaflet_{k}_ventricular"]) == len(template.components[k].base_faces)
     assert {"aorta_lumen", "lv_endocardium"} <= set(template.surfaces)
