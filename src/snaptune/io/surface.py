@@ -36,5 +36,5 @@ def write_part_surfaces(mesh: Mesh, out_dir: str | Path, fmt: str) -> list[Path]
         for ci, tmp in enumerate(temps):
             pts, tris = part_surface(mesh, ci)
             options = {"binary": True} if fmt in ("stl", "ply") else {}
-            meshio.write(str(tmp), meshio.Mesh(pts, [("triangle", tris)]), file_format=fmt, **options)
+            meshio.write(str(tmp), meshio.Mesh(pts, [("triangle", tris.astype(np.int32))]), file_format=fmt, **options)
     return targets

@@ -80,6 +80,26 @@ def read_dat_displacements(dat: Path, n_points: int) -> np.ndarray:
     return disp
 
 
+def run_ccx(inp: Path, require_convergence: bool = True, timeout_s: float = 600.0) -> str:
+    """Run ``ccx`` on ``inp`` (in its folder) and return its log; raise on any sign of failure."""
+    inp = Path(inp)
+    job = inp.with_suffix("").name
+    proc = subprocess.run(
+        [ccx_executable(), "-i", job], cwd=inp.parent, capture_output=True, text=True, timeout=timeout_s
+    )
+    log = proc.stdout + proc.stderr
+    log_path = inp.with_suffix(".log")
+    log_path.write_text(log)
+    if "*ERROR" in log:
+        first = next(line for line in log.splitlines() if "*ERROR" in line)
+        raise SimulationError(f"CalculiX rejected the model: {first.strip()} (log: {log_path})")
+    if "Job finished" not in log:
+        raise SimulationError(f"CalculiX did not finish (exit {proc.returncode}); see {log_path}")
+    if require_convergence and not re.search(r"^\s*convergence", log, flags=re.M):
+        raise SimulationError(f"CalculiX reported no converged increment; see {log_path}")
+    return log
+
+
 def run_valve_opening(
     mesh: Mesh,
     workdir: str | Path,
@@ -90,20 +110,9 @@ def run_valve_opening(
 ) -> SimulationResult:
     """Export, run ``ccx`` in ``workdir`` and return the displacements."""
     workdir = Path(workdir)
-    workdir.mkdir(parents=True, exist_ok=True)
-    job = "valve_opening"
-    inp = write_inp(mesh, workdir / f"{job}.inp", hex_type=hex_type, step=valve_opening_step(mesh, pressure_mmhg, nlgeom))
-    proc = subprocess.run(
-        [ccx_executable(), "-i", job], cwd=workdir, capture_output=True, text=True, timeout=timeout_s
+    inp = write_inp(
+        mesh, workdir / "valve_opening.inp", hex_type=hex_type, step=valve_opening_step(mesh, pressure_mmhg, nlgeom)
     )
-    log = proc.stdout + proc.stderr
-    (workdir / f"{job}.log").write_text(log)
-    if "*ERROR" in log:
-        first = next(line for line in log.splitlines() if "*ERROR" in line)
-        raise SimulationError(f"CalculiX rejected the model: {first.strip()} (log: {workdir / (job + '.log')})")
-    if "Job finished" not in log:
-        raise SimulationError(f"CalculiX did not finish (exit {proc.returncode}); see {workdir / (job + '.log')}")
-    if nlgeom and not re.search(r"^\s*convergence", log, flags=re.M):
-        raise SimulationError(f"CalculiX reported no converged increment; see {workdir / (job + '.log')}")
-    dat = workdir / f"{job}.dat"
-    return SimulationResult(read_dat_displacements(dat, mesh.n_points), log, inp, dat, workdir / f"{job}.frd")
+    log = run_ccx(inp, require_convergence=nlgeom, timeout_s=timeout_s)
+    dat = inp.with_suffix(".dat")
+    return SimulationResult(read_dat_displacements(dat, mesh.n_points), log, inp, dat, inp.with_suffix(".frd"))
