@@ -37,6 +37,7 @@ demo: setup ccx
 	$(BIN)/snaptune export demo-out/template.vtu --format inp --out demo-out/template.inp
 	$(BIN)/snaptune export demo-out/template.vtu --format stl --out demo-out/surfaces
 	$(BIN)/snaptune export demo-out/template.vtu --format usd --out demo-out/template.usda
+	$(BIN)/snaptune render demo-out/template.vtu --out demo-out/template.png --title "standard tricuspid template"
 	@if command -v ccx >/dev/null 2>&1; then \
 	  $(BIN)/snaptune simulate demo-out/template.vtu --out demo-out/calculix; \
 	else echo "ccx not installed: skipping the CalculiX valve-opening run (make ccx)"; fi

@@ -15,14 +15,15 @@ def setup_module():
     assert shutil.which("ccx"), "CalculiX 'ccx' is required: `make test` installs Debian's calculix-ccx as root"
 
 
-def test_valve_opening_runs_and_converges(coarse_template, tmp_path):
-    result = run_valve_opening(coarse_template, tmp_path, pressure_mmhg=10.0, nlgeom=True)
+def test_valve_opening_runs_and_converges(template, tmp_path):
+    """The standard template, exported as it is, with fixed rings and leaflet pressure."""
+    result = run_valve_opening(template, tmp_path, pressure_mmhg=10.0, nlgeom=True)
     assert "*ERROR" not in result.log and "convergence" in result.log
     u = result.displacement
-    assert np.all(u[coarse_template.node_sets["aorta_distal_ring"]] == 0.0)
-    assert np.all(u[coarse_template.node_sets["lv_base_ring"]] == 0.0)
+    assert np.all(u[template.node_sets["aorta_distal_ring"]] == 0.0)
+    assert np.all(u[template.node_sets["lv_base_ring"]] == 0.0)
     for k in (1, 2, 3):
-        leaflet = np.unique(coarse_template.blocks[0].nodes[coarse_template.component == k])
+        leaflet = np.unique(template.blocks[0].nodes[template.component == k])
         moving = np.linalg.norm(u[leaflet], axis=1)
         assert moving.max() > 1e-2  # mm
         assert u[leaflet, 2].mean() > 0  # pushed from the ventricle towards the aorta: opening

@@ -49,6 +49,8 @@ def test_template_from_config_file(tmp_path):
         (["quality", "{d}/missing.vtu"], ["does not exist"]),
         (["quality", "{d}/notamesh.vtu"], ["not a readable VTU mesh"]),
         (["export", "{d}/notamesh.vtu", "--format", "inp", "--out", "{d}/x.inp"], ["not a readable"]),
+        (["render", "{d}/notamesh.vtu", "--out", "{d}/x.jpg"], [".png"]),
+        (["simulate", "{d}/missing.vtu", "--out", "{d}/job"], ["does not exist"]),
     ],
 )
 def test_errors_are_one_line_and_leave_nothing(tmp_path, args, words):

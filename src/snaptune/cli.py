@@ -131,6 +131,24 @@ def simulate(
     typer.echo(f"CalculiX finished: max displacement {result.max_displacement:.4f} mm; results in {result.frd}")
 
 
+@app.command()
+def render(
+    mesh_path: Path = typer.Argument(..., metavar="MESH", help="Mesh (.vtu) to draw."),
+    out: Path = typer.Option(..., "--out", help="Output picture (.png)."),
+    title: str = typer.Option("", help="Title of the first view."),
+) -> None:
+    """Draw the model: outside view, the valve from the aorta, and a section through the axis."""
+    from .report import render_overview
+
+    try:
+        if out.suffix.lower() != ".png":
+            raise ValueError(f"render writes a PNG picture; give a .png path, not {out.name!r}")
+        render_overview(read_vtu(mesh_path), out, title or mesh_path.name)
+    except USER_ERRORS as err:
+        _fail(str(err))
+    typer.echo(f"wrote {out}")
+
+
 def run() -> None:  # console-script entry point
     try:
         app()
