@@ -43,8 +43,8 @@ demo: setup ccx
 	else echo "ccx not installed: skipping the CalculiX valve-opening run (make ccx)"; fi
 	@echo "demo results are in demo-out/"
 
-bench: setup
-	$(BIN)/python benchmarks/bench_template.py
+bench: setup ccx
+	$(BIN)/python benchmarks/bench_template.py --ccx
 
 clean:
 	rm -rf demo-out .pytest_cache
