@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test bench ccx clean
+.PHONY: setup demo test bench bench-kernel ccx clean
 
 setup: $(STAMP)
 
@@ -45,6 +45,9 @@ demo: setup ccx
 
 bench: setup ccx
 	$(BIN)/python benchmarks/bench_template.py --ccx
+
+bench-kernel: setup
+	$(BIN)/python benchmarks/bench_kernel.py --iters 15
 
 clean:
 	rm -rf demo-out .pytest_cache

@@ -27,8 +27,8 @@ import math
 
 import torch
 
-#: for each hex corner, its three neighbours in right-handed order
-_HEX_CORNERS = torch.tensor(
+#: for each hex corner: the corner and its three neighbours in right-handed order
+HEX_CORNER_NEIGHBOURS = torch.tensor(
     [[0, 1, 3, 4], [1, 2, 0, 5], [2, 3, 1, 6], [3, 0, 2, 7], [4, 7, 5, 0], [5, 4, 6, 1], [6, 5, 7, 2], [7, 6, 4, 3]]
 )
 _EPS = 1e-30
@@ -49,7 +49,7 @@ def hex_principal_axes(corners: torch.Tensor) -> torch.Tensor:
 
 def hex_scaled_jacobian(corners: torch.Tensor) -> torch.Tensor:
     """Verdict hex scaled Jacobian of (n, 8, 3) corners -> (n,), in [-1, 1]."""
-    idx = _HEX_CORNERS.to(corners.device)
+    idx = HEX_CORNER_NEIGHBOURS.to(corners.device)
     base = corners[:, idx[:, 0]]  # (n, 8, 3)
     edges = corners[:, idx[:, 1:]] - base[:, :, None]  # (n, 8, 3 edges, 3)
     nodal = torch.linalg.det(_unit(edges))  # (n, 8)
