@@ -88,3 +88,10 @@ def test_thickness_error(template):
     assert set(err) == {"aorta", "leaflet_1", "leaflet_2", "leaflet_3", "mean"}
     assert err["aorta"] == pytest.approx(0.1 * 2.0, rel=0.05)
     assert err["leaflet_1"] == pytest.approx(0.1 * 1.0, rel=0.05)
+
+
+def test_strain_gradient_matches_finite_differences():
+    g = torch.Generator().manual_seed(3)
+    F = (torch.eye(3, dtype=torch.float64) + 0.3 * torch.randn(6, 3, 3, generator=g, dtype=torch.float64)).requires_grad_(True)
+    d = torch.nn.functional.normalize(torch.randn(6, 3, generator=g, dtype=torch.float64), dim=-1)
+    assert torch.autograd.gradcheck(lambda f: sum(t.sum() for t in arap_and_stretch(f, d)), (F,))
