@@ -28,7 +28,7 @@ import torch.nn.functional as F
 from snaptune.geometry.bspline import bspline_weights
 from snaptune.geometry.diffeo import integrate_points, sample, scaling_and_squaring
 from snaptune.geometry.distance import chamfer
-from snaptune.geometry.grid import ControlGrid, CropGrid
+from snaptune.geometry.grid import ControlGrid, ImageGrid
 from snaptune.geometry.strain import StrainEnergy
 from snaptune.template import build_template
 
@@ -38,7 +38,7 @@ SHAPE, SPACING = (128, 128, 128), 3
 def problem():
     """Template, crop, vertex voxel coordinates, per-class base nodes and label points."""
     mesh = build_template()
-    crop = CropGrid.centred(mesh.points.mean(axis=0), SHAPE, (1.25, 1.25, 1.25))
+    crop = ImageGrid.centred(mesh.points.mean(axis=0), SHAPE, (1.25, 1.25, 1.25))
     verts = crop.world_to_voxel(torch.as_tensor(mesh.points, dtype=torch.float32))
     rng = np.random.default_rng(0)
     classes, labels = [], []

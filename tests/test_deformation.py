@@ -7,7 +7,7 @@ from scipy.ndimage import gaussian_filter
 
 from snaptune.geometry.bspline import bspline_weights, evaluate, upsample
 from snaptune.geometry.diffeo import compose, identity_grid, integrate_points, jacobian_determinant, sample, scaling_and_squaring
-from snaptune.geometry.grid import ControlGrid, CropGrid
+from snaptune.geometry.grid import ControlGrid, ImageGrid
 
 SHAPE = (40, 36, 32)  # D, H, W
 GRID = ControlGrid(SHAPE, 3)
@@ -25,7 +25,7 @@ def smooth_field(seed: int, max_v: float = 2.0, max_grad: float = 0.35) -> torch
 
 def test_crop_grid_round_trip_and_centre():
     direction = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0]
-    grid = CropGrid.centred([10.0, -20.0, 35.0], (16, 20, 24), (1.25, 0.8, 2.0), direction)
+    grid = ImageGrid.centred([10.0, -20.0, 35.0], (16, 20, 24), (1.25, 0.8, 2.0), direction)
     p = torch.randn(50, 3, dtype=torch.float64) * 30
     assert torch.allclose(grid.voxel_to_world(grid.world_to_voxel(p)), p, atol=1e-10)
     centre_voxel = torch.tensor([(24 - 1) / 2, (20 - 1) / 2, (16 - 1) / 2], dtype=torch.float64)

@@ -183,6 +183,7 @@ def test_random_anatomies_have_no_inverted_cells():
         ({"variant": "quadricuspid"}, ["variant", "tricuspid"]),
         ({"commissure_height": 20.0, "sinus_height": 18.0}, ["commissure_height", "sinus_height"]),
         ({"lv_length": 12.0, "lv_diameter": 60.0}, ["LV too short"]),
+        ({"sinus_height": 13.6, "sinus_depth": 4.4, "wall_thickness": 2.4, "commissure_height": 10.0, "coaptation_height": 6.0}, ["sinuses too deep"]),
         ({"sinus_dpth": 3.0}, ["sinus_dpth", "not a known parameter"]),
     ],
 )

@@ -132,6 +132,28 @@ def simulate(
 
 
 @app.command()
+def phantom(
+    out: Path = typer.Option(..., "--out", help="Dataset folder; one case_<i> folder per case is written into it."),
+    n: int = typer.Option(..., "--n", help="Number of cases."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the run; case i draws from (seed, i)."),
+    difficulty: str = typer.Option("standard", help="easy, standard or hard (deep sinuses, billowing leaflets)."),
+    calcium: str = typer.Option("mild", help="none, mild or heavy calcium nodules."),
+    workers: int = typer.Option(1, "--workers", help="Processes generating cases in parallel."),
+    config: Optional[Path] = typer.Option(None, "--config", help="YAML/JSON phantom config (spacing, FOV, pose ranges)."),
+) -> None:
+    """Generate synthetic cardiac CTA phantoms with ground truth (docs/data-format.md)."""
+    from .phantom import PhantomConfig, generate
+
+    try:
+        overrides = {"difficulty": difficulty, "calcium": calcium}
+        cfg = PhantomConfig.from_file(config, **overrides) if config else PhantomConfig.create(**overrides)
+        paths = generate(out, n, seed, cfg, workers=workers)
+    except USER_ERRORS as err:
+        _fail(str(err))
+    typer.echo(f"wrote {len(paths)} case(s) to {out}")
+
+
+@app.command()
 def render(
     mesh_path: Path = typer.Argument(..., metavar="MESH", help="Mesh (.vtu) to draw."),
     out: Path = typer.Option(..., "--out", help="Output picture (.png)."),

@@ -12,14 +12,14 @@ quality     Verdict element quality (scaled Jacobian, skew, dihedral angles)
 from .bspline import evaluate, upsample
 from .diffeo import compose, integrate_points, jacobian_determinant, sample, scaling_and_squaring
 from .distance import chamfer, hausdorff, multiclass_chamfer, nearest
-from .grid import ControlGrid, CropGrid
+from .grid import ControlGrid, ImageGrid
 from .quality import hex_scaled_jacobian, hex_skew, tet_min_dihedral_angle, tet_scaled_jacobian
 from .regularizers import SurfaceRegularizer, bending_energy
 from .strain import StrainEnergy
 
 __all__ = [
     "ControlGrid",
-    "CropGrid",
+    "ImageGrid",
     "StrainEnergy",
     "SurfaceRegularizer",
     "bending_energy",

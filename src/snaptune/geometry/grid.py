@@ -1,6 +1,6 @@
 r"""Crop grids and control-point grids: the one place where world mm and voxels meet.
 
-A :class:`CropGrid` is a regular image grid in world space: voxel (i, j, k) — array index
+A :class:`ImageGrid` is a regular image grid in world space: voxel (i, j, k) — array index
 order (z, y, x) = (D, H, W) — has its centre at
 
     world = origin + direction @ (spacing * [k, j, i])        (mm, LPS)
@@ -28,7 +28,7 @@ import torch
 
 
 @dataclass(frozen=True)
-class CropGrid:
+class ImageGrid:
     """Image grid: ``shape`` (D, H, W) voxels, ``spacing`` (x, y, z) mm, ``origin`` mm, ``direction``."""
 
     shape: tuple[int, int, int]
@@ -37,7 +37,7 @@ class CropGrid:
     direction: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
     @classmethod
-    def centred(cls, centre_mm, shape=(128, 128, 128), spacing=(1.25, 1.25, 1.25), direction=None) -> "CropGrid":
+    def centred(cls, centre_mm, shape=(128, 128, 128), spacing=(1.25, 1.25, 1.25), direction=None) -> "ImageGrid":
         """Grid of ``shape`` voxels whose centre lies at ``centre_mm`` (world)."""
         direction = np.eye(3) if direction is None else np.asarray(direction, dtype=np.float64)
         half = (np.array(shape[::-1], dtype=np.float64) - 1.0) / 2.0 * np.asarray(spacing)

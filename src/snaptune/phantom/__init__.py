@@ -1,1 +1,6 @@
-"""Phantom stage: synthetic CTA cases with ground truth (filled by the phantom issue)."""
+"""Phantom stage: synthetic cardiac CTA cases with ground truth, in the dataset layout."""
+
+from .config import GENERATOR_VERSION, PhantomConfig
+from .generate import generate, generate_case
+
+__all__ = ["GENERATOR_VERSION", "PhantomConfig", "generate", "generate_case"]

@@ -99,6 +99,15 @@ class TemplateParams(StageConfig):
                 f"coaptation_height ({self.coaptation_height} mm) must be below commissure_height "
                 f"({self.commissure_height} mm)"
             )
+        # the sinus profile R0 + D sin^2(pi z / H) bends with curvature 2 pi^2 D / H^2 at the
+        # annulus and the STJ; the wall (offset along the normal) folds if thicker than its radius
+        bend_radius = self.sinus_height**2 / (2.0 * np.pi**2 * self.sinus_depth)
+        if bend_radius < 1.3 * self.wall_thickness:
+            raise ValueError(
+                f"sinuses too deep for their height: sinus_height^2 / (2 pi^2 sinus_depth) = {bend_radius:.2f} mm "
+                f"must be >= 1.3 * wall_thickness = {1.3 * self.wall_thickness:.2f} mm; lower sinus_depth or "
+                f"wall_thickness, or raise sinus_height"
+            )
         flare = (self.lv_diameter - self.annulus_diameter) / 2.0
         if flare <= 0:
             raise ValueError(f"lv_diameter ({self.lv_diameter} mm) must exceed annulus_diameter ({self.annulus_diameter} mm)")
