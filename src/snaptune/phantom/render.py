@@ -34,6 +34,7 @@ def draw_intensities(rng: np.random.Generator) -> dict[str, float]:
         "marrow": float(rng.uniform(150.0, 300.0)),
         "disc": float(rng.uniform(60.0, 110.0)),
         "blood": float(rng.uniform(250.0, 500.0)),
+        "right_blood": float(rng.uniform(250.0, 500.0)),
         "wall": float(rng.uniform(60.0, 150.0)),
         "myocardium": float(rng.uniform(80.0, 150.0)),
         "leaflet": float(rng.uniform(60.0, 150.0)),

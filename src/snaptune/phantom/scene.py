@@ -25,8 +25,10 @@ from ..template.params import TemplateParams
 from ..template.shape import RootShape
 
 # label ids
-BACKGROUND, FAT, LUNG, BONE, MARROW, DISC, BLOOD, WALL, MYOCARDIUM, LEAFLET, CALCIUM = range(11)
-LABEL_NAMES = ["background", "fat", "lung", "bone", "marrow", "disc", "blood", "wall", "myocardium", "leaflet", "calcium"]
+BACKGROUND, FAT, LUNG, BONE, MARROW, DISC, BLOOD, RIGHT_BLOOD, WALL, MYOCARDIUM, LEAFLET, CALCIUM = range(12)
+LABEL_NAMES = [
+    "background", "fat", "lung", "bone", "marrow", "disc", "blood", "right_blood", "wall", "myocardium", "leaflet", "calcium",
+]
 
 #: the LV beyond the meshed outflow part: an ellipsoidal body of this half-length (mm) and
 #: equatorial radius max(1.2 r_lv, 22 mm), closing at the apex
@@ -34,8 +36,14 @@ LV_BODY_HALF_LENGTH = 45.0
 #: radius (mm) of a sphere about the root centre (template frame) holding every heart structure
 HEART_RADIUS = 150.0
 #: mediastinal fat ellipsoid (centre, semi-axes; template frame, mm) enclosing the chambers
-MEDIASTINUM = ((15.0, 0.0, -40.0), (82.0, 70.0, 112.0))
-PA_START, PA_END = (16.0, -27.0, -6.0), (8.0, -31.0, 70.0)
+MEDIASTINUM = ((8.0, 0.0, -38.0), (80.0, 68.0, 108.0))
+PA_START, PA_END = (16.0, -31.0, -10.0), (10.0, -35.0, 70.0)
+#: chambers around the root (template frame, mm): centre, semi-axes, wall, blood label
+CHAMBERS = (
+    ((-4.0, 37.0, 0.0), (28.0, 18.0, 22.0), 2.5, BLOOD),  # left atrium
+    ((-37.0, 6.0, -10.0), (21.0, 24.0, 30.0), 2.5, RIGHT_BLOOD),  # right atrium
+    ((16.0, -38.0, -30.0), (36.0, 17.0, 44.0), 4.0, RIGHT_BLOOD),  # right ventricle
+)
 
 
 def _ellipsoid(p: np.ndarray, centre, radii) -> np.ndarray:
@@ -185,7 +193,7 @@ class HeartScene:
         lab = np.zeros(len(q), dtype=np.uint8)
         # the heart and its vessels lie in the mediastinum, the aorta and the PA run upwards
         r2 = q[:, 0] ** 2 + q[:, 1] ** 2
-        region = _ellipsoid(q, MEDIASTINUM[0], MEDIASTINUM[1]) | ((q[:, 2] > 0.0) & (r2 < 40.0**2)) | _tube(q, PA_START, PA_END, 12.5)
+        region = _ellipsoid(q, MEDIASTINUM[0], MEDIASTINUM[1]) | ((q[:, 2] > 0.0) & (r2 < 40.0**2)) | _tube(q, PA_START, PA_END, 13.5)
         idx = np.flatnonzero(region)
         lab[idx] = self._heart(q[idx])
         return lab
@@ -195,15 +203,11 @@ class HeartScene:
         lab = np.zeros(len(q), dtype=np.uint8)
         # mediastinal fat around the heart; atria, right ventricle and pulmonary artery
         lab[_ellipsoid(q, *MEDIASTINUM)] = FAT
-        for centre, radii, wall in (
-            ((-6.0, 36.0, -8.0), (22.0, 17.0, 15.0), 2.5),  # left atrium
-            ((-34.0, 4.0, -16.0), (17.0, 20.0, 22.0), 2.5),  # right atrium
-            ((14.0, -34.0, -48.0), (26.0, 15.0, 34.0), 4.0),  # right ventricle
-        ):
+        for centre, radii, wall, blood in CHAMBERS:
             lab[_ellipsoid(q, centre, tuple(r + wall for r in radii))] = MYOCARDIUM
-            lab[_ellipsoid(q, centre, radii)] = BLOOD
-        lab[_tube(q, PA_START, PA_END, 12.5)] = WALL
-        lab[_tube(q, PA_START, PA_END, 11.0)] = BLOOD
+            lab[_ellipsoid(q, centre, radii)] = blood
+        lab[_tube(q, PA_START, PA_END, 13.5)] = WALL
+        lab[_tube(q, PA_START, PA_END, 12.0)] = RIGHT_BLOOD
         # LV: meshed outflow part (0 <= u <= 1) and its body beyond, to the apex
         lower = np.flatnonzero(q[:, 2] < self.z_base + 1.0)
         u, rad = self._lv(q[lower])
