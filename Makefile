@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test bench bench-kernel ccx clean
+.PHONY: setup demo test bench bench-kernel bench-phantom ccx clean
 
 setup: $(STAMP)
 
@@ -48,6 +48,9 @@ bench: setup ccx
 
 bench-kernel: setup
 	$(BIN)/python benchmarks/bench_kernel.py --iters 15
+
+bench-phantom: setup
+	$(BIN)/python benchmarks/bench_phantom.py --cases 4
 
 clean:
 	rm -rf demo-out .pytest_cache

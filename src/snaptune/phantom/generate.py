@@ -118,6 +118,9 @@ def case_record(seed, index, cfg, anatomy, grid, offset, hu, psf, noise, nodules
     }
 
 
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "ITK_GLOBAL_DEFAULT_NUMBER_OF_THREADS")
+
+
 def _worker(args) -> str:
     torch.set_num_threads(1)
     return str(generate_case(*args))
@@ -153,9 +156,19 @@ def generate(out_dir: str | Path, n: int, seed: int, cfg: PhantomConfig, workers
                 paths.append(generate_case(*job))
                 bar.update()
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            for path in pool.map(_worker, jobs):
-                paths.append(Path(path))
-                bar.update()
+        # one thread per worker process (inherited by the spawned interpreters)
+        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+        os.environ.update({k: "1" for k in _THREAD_VARS})
+        try:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+                for path in pool.map(_worker, jobs):
+                    paths.append(Path(path))
+                    bar.update()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
     bar.close()
     return paths
