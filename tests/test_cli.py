@@ -51,6 +51,8 @@ def test_template_from_config_file(tmp_path):
         (["export", "{d}/notamesh.vtu", "--format", "inp", "--out", "{d}/x.inp"], ["not a readable"]),
         (["render", "{d}/notamesh.vtu", "--out", "{d}/x.jpg"], [".png"]),
         (["simulate", "{d}/missing.vtu", "--out", "{d}/job"], ["does not exist"]),
+        (["phantom", "--out", "{d}/ph", "--n", "0"], ["--n"]),
+        (["phantom", "--out", "{d}/ph", "--n", "1", "--calcium", "lots"], ["calcium"]),
     ],
 )
 def test_errors_are_one_line_and_leave_nothing(tmp_path, args, words):
