@@ -154,6 +154,25 @@ def phantom(
 
 
 @app.command()
+def train(
+    config: Path = typer.Argument(..., metavar="CONFIG.yaml", help="Training config (configs/cpu.yaml, configs/paper.yaml)."),
+    data: Path = typer.Option(..., "--data", help="Dataset folder (docs/data-format.md)."),
+    out: Path = typer.Option(..., "--out", help="Run folder: config.json, log.csv, last.pt, best.pt."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from RUN_DIR/last.pt at the same step."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", help="Stop after this many steps in total."),
+) -> None:
+    """Train the snap network (modes vol, smooth, surface) on CPU."""
+    from .snap.config import TrainConfig
+    from .snap.train import train as run
+
+    try:
+        result = run(TrainConfig.from_file(config), data, out, resume=resume, max_steps=max_steps)
+    except USER_ERRORS as err:
+        _fail(str(err))
+    typer.echo(f"step {result['step']}: best validation CD {result['best_val_cd_mm']:.3f} mm; checkpoints in {out}")
+
+
+@app.command()
 def render(
     mesh_path: Path = typer.Argument(..., metavar="MESH", help="Mesh (.vtu) to draw."),
     out: Path = typer.Option(..., "--out", help="Output picture (.png)."),

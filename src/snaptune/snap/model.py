@@ -1,0 +1,86 @@
+r"""The snap model h_theta: image crop -> control values -> deformed template (world mm).
+
+The template M0 is placed in the crop with its sinus centre (0, 0, H/2) at the crop centre
+and its axes along the crop's axes. The network's control values v (crop voxels of the
+128³ reference crop) are integrated point-wise, phi = exp(v), and the vertices mapped back
+to world mm: V = crop.voxel_to_world(phi(crop.world_to_voxel(V0_world))).
+
+Loss (method.md §5, §6): multi-class squared chamfer between the predicted base surfaces and
+the labels (mm²), plus lambda_0 Psi (vol), bending energy of v (smooth), or the surface terms
+(surface), summed over the deep-supervision heads with weights 1, 1/2, 1/4, ... (normalised).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ..geometry.diffeo import integrate_points
+from ..geometry.distance import chamfer
+from ..geometry.grid import ControlGrid, ImageGrid
+from ..geometry.regularizers import SurfaceRegularizer, bending_energy
+from ..geometry.strain import StrainEnergy
+from ..mesh.core import Mesh
+from ..mesh.topology import triangulate
+from ..template import TemplateParams, build_template
+from .config import TrainConfig
+from .network import SnapUNet
+
+REFERENCE_SIZE = 128  # control grid defined on the 128³ crop
+
+
+class SnapModel(torch.nn.Module):
+    def __init__(self, cfg: TrainConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.params = TemplateParams(resolution=cfg.template_resolution)
+        self.template: Mesh = build_template(self.params)
+        self.net = SnapUNet(cfg.base_width, cfg.levels, cfg.dropout, cfg.deep_supervision)
+        self.control = ControlGrid((REFERENCE_SIZE,) * 3, cfg.control_spacing)
+        self.template_centre = np.array([0.0, 0.0, self.params.sinus_height / 2.0])
+        self.classes = [c.name for c in self.template.components]
+        self.base_nodes = [torch.as_tensor(np.unique(c.base_faces)) for c in self.template.components]
+        self.strain = StrainEnergy(self.template, cfg.lambda_thickness)
+        tris = np.concatenate([triangulate(c.base_faces) for c in self.template.components])
+        self.surface = SurfaceRegularizer(tris, self.template.points)
+
+    def reference_crop(self, centre_mm, rotation=None) -> ImageGrid:
+        spacing = self.cfg.crop_mm / REFERENCE_SIZE
+        return ImageGrid.centred(centre_mm, (REFERENCE_SIZE,) * 3, (spacing,) * 3, rotation)
+
+    def initial_vertices(self, crop: ImageGrid) -> torch.Tensor:
+        """Template vertices placed in the crop, in reference-crop voxels (N, 3)."""
+        m = np.asarray(crop.direction)
+        centre = crop.voxel_to_world(torch.tensor([(REFERENCE_SIZE - 1) / 2.0] * 3, dtype=torch.float64)).numpy()
+        world = (self.template.points - self.template_centre) @ m.T + centre
+        return crop.world_to_voxel(torch.as_tensor(world)).float()
+
+    def forward(self, image: torch.Tensor, crop: ImageGrid) -> list[torch.Tensor]:
+        """Vertices (world mm) predicted by every head for a (1, 1, n, n, n) normalised crop."""
+        ctrl = self.net(image, self.control.shape, self.control.spacing, REFERENCE_SIZE)
+        v0 = self.initial_vertices(crop)
+        out = []
+        for c in ctrl:
+            vox = integrate_points(c, self.control.spacing, v0)
+            out.append(crop.voxel_to_world(vox.double()).float())
+        self._last_ctrl = ctrl
+        return out
+
+    def loss(self, vertices: list[torch.Tensor], labels: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        """Weighted loss over heads; returns (loss, {"chamfer": mm², "reg": ...}) of the finest head."""
+        cfg = self.cfg
+        weights = np.array([0.5**k for k in range(len(vertices))])
+        weights = weights / weights.sum()
+        total, parts = 0.0, {}
+        for k, (v, w) in enumerate(zip(vertices, weights)):
+            cd = torch.stack([chamfer(v[nodes], labels[name].float()) for name, nodes in zip(self.classes, self.base_nodes) if name in labels]).mean()
+            if cfg.mode == "vol":
+                reg = cfg.lambda_strain * self.strain(v)
+            elif cfg.mode == "smooth":
+                reg = cfg.lambda_bending * bending_energy(self._last_ctrl[k])
+            else:
+                reg = cfg.lambda_normal * self.surface.normal_consistency(v) + cfg.lambda_laplacian * self.surface.laplacian_loss(v) + cfg.lambda_edge * self.surface.edge_loss(v)
+            total = total + w * (cd + reg)
+            if k == 0:
+                parts = {"chamfer": float(cd.detach()), "reg": float(reg.detach())}
+        return total, parts

@@ -1,0 +1,62 @@
+"""Snap training: preprocessing geometry, loss goes down, resume is exact."""
+
+import numpy as np
+import pytest
+import torch
+
+from snaptune.geometry.grid import ImageGrid
+from snaptune.phantom import PhantomConfig, generate
+from snaptune.snap.config import TrainConfig
+from snaptune.snap.network import SnapUNet
+from snaptune.snap.preprocess import normalise, resample
+from snaptune.snap.train import train
+
+TINY = dict(input_size=32, base_width=4, levels=3, deep_supervision=1, lr=3e-3, template_resolution="coarse",
+            checkpoint_every=3, val_fraction=0.5, dropout=0.1)
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("snapdata")
+    fast = dict(inplane_spacing=(1.0, 1.0), slice_spacing=(1.4, 1.5), fov=(170.0, 171.0), resolution="coarse")
+    generate(out, 2, 5, PhantomConfig(calcium="none", **fast), progress=False)
+    return out
+
+
+def test_resample_is_exact_on_the_same_grid_and_follows_world_mm():
+    grid = ImageGrid((10, 12, 14), (1.0, 1.5, 2.0), (5.0, -3.0, 7.0), np.diag([-1.0, 1.0, 1.0]))
+    image = np.random.default_rng(0).normal(size=grid.shape).astype(np.float32)
+    assert torch.allclose(resample(image, grid, grid), torch.as_tensor(image), atol=1e-5)
+    # the same data stored with the x axis reversed is the same image in world mm
+    flipped = ImageGrid(grid.shape, grid.spacing, tuple(grid.voxel_to_world(torch.tensor([13.0, 0, 0], dtype=torch.float64)).numpy()), np.diag([1.0, 1.0, 1.0]))
+    assert torch.allclose(resample(image[:, :, ::-1].copy(), flipped, grid), torch.as_tensor(image), atol=1e-5)
+    assert normalise(torch.tensor([-1000.0, -158.0, 353.0, 864.0, 3000.0])).tolist() == pytest.approx([0, 0, 0.5, 1, 1])
+
+
+def test_untrained_network_predicts_identity():
+    net = SnapUNet(base=4, levels=3)
+    outs = net(torch.rand(1, 1, 32, 32, 32), (46, 46, 46), 3, 128)
+    assert all(o.shape == (1, 3, 46, 46, 46) and torch.all(o == 0) for o in outs)
+
+
+def test_training_lowers_the_loss(data, tmp_path):
+    cfg = TrainConfig(epochs=12, intensity_aug=False, jitter_mm=0.0, rotation_deg=0.0, scale=0.0, **TINY)
+    train(cfg, data, tmp_path, progress=False)
+    rows = (tmp_path / "log.csv").read_text().splitlines()[1:]
+    chamfer = [float(r.split(",")[3]) for r in rows]
+    assert len(chamfer) == 12 and np.mean(chamfer[-3:]) < 0.9 * np.mean(chamfer[:3])
+    assert (tmp_path / "best.pt").is_file() and (tmp_path / "last.pt").is_file()
+
+
+def test_resume_continues_exactly(data, tmp_path):
+    cfg = TrainConfig(epochs=3, **TINY)  # 3 epochs x 1 training case = 3 steps... with augmentation
+    full = train(cfg.model_copy(update={"epochs": 6}), data, tmp_path / "full", progress=False)
+    part = train(cfg.model_copy(update={"epochs": 6}), data, tmp_path / "part", max_steps=3, progress=False)
+    assert part["step"] == 3
+    resumed = train(cfg.model_copy(update={"epochs": 6}), data, tmp_path / "part", resume=True, progress=False)
+    assert resumed["step"] == full["step"] == 6
+    a = torch.load(tmp_path / "full" / "last.pt", weights_only=False)["model"]
+    b = torch.load(tmp_path / "part" / "last.pt", weights_only=False)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(FileNotFoundError, match="cannot resume"):
+        train(cfg, data, tmp_path / "none", resume=True, progress=False)
