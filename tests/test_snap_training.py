@@ -57,6 +57,10 @@ def test_resume_continues_exactly(data, tmp_path):
     assert resumed["step"] == full["step"] == 6
     a = torch.load(tmp_path / "full" / "last.pt", weights_only=False)["model"]
     b = torch.load(tmp_path / "part" / "last.pt", weights_only=False)["model"]
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    # same trajectory: same losses in the log, parameters equal to float32 rounding (oneDNN may
+    # pick another summation order in a fresh process)
+    assert all(torch.allclose(a[k], b[k], rtol=0, atol=1e-5) for k in a)
+    losses = lambda run: [r.split(",")[2] for r in (tmp_path / run / "log.csv").read_text().splitlines()[1:]]  # noqa: E731
+    assert losses("full") == losses("part")
     with pytest.raises(FileNotFoundError, match="cannot resume"):
         train(cfg, data, tmp_path / "none", resume=True, progress=False)

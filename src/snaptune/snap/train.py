@@ -5,7 +5,7 @@ optimiser, step, epoch, random states — written atomically every ``checkpoint_
 and at the end), ``best.pt`` (lowest validation chamfer distance) and ``log.csv`` (one row a
 step: epoch, loss, chamfer, regulariser, validation CD when evaluated, seconds). ``resume``
 continues from ``last.pt`` at the same step with the same random streams, so a resumed run
-ends exactly where an uninterrupted one would.
+follows the uninterrupted one (same losses; parameters equal to float32 rounding).
 """
 
 from __future__ import annotations
@@ -114,11 +114,11 @@ def train(cfg: TrainConfig, data_dir: str | Path, run_dir: str | Path, resume: b
                 if last_val < best:
                     best = last_val
                     checkpoint(run_dir / "best.pt")
-            writer.writerow([step, epoch, f"{float(loss):.5f}", f"{parts['chamfer']:.5f}", f"{parts['reg']:.5f}", val, f"{time.perf_counter() - t0:.3f}"])
+            writer.writerow([step, epoch, f"{float(loss.detach()):.5f}", f"{parts['chamfer']:.5f}", f"{parts['reg']:.5f}", val, f"{time.perf_counter() - t0:.3f}"])
             log.flush()
             if step % cfg.checkpoint_every == 0 or step == total:
                 checkpoint(last)
-            bar.set_postfix(loss=f"{float(loss):.3f}", cd=parts["chamfer"])
+            bar.set_postfix(loss=f"{float(loss.detach()):.3f}", cd=parts["chamfer"])
             bar.update()
     bar.close()
     return {"step": step, "best_val_cd_mm": best, "last_val_cd_mm": last_val}
