@@ -47,6 +47,27 @@ def main(
 
 
 @app.command()
+def mesh(
+    image: Path = typer.Argument(..., metavar="IMAGE", help="CT: NIfTI, NRRD, MHA or a DICOM series folder."),
+    out: Path = typer.Option(..., "--out", help="Output folder (mesh.vtu, mesh.inp, surfaces/, summary.json)."),
+    method: str = typer.Option("snap", help="snap (snap-and-tune follows)."),
+    model: Optional[Path] = typer.Option(None, "--model", help="Snap model: a training run folder or a model.pt."),
+    center: Optional[tuple[float, float, float]] = typer.Option(None, "--center", help="Crop centre X Y Z (world mm, LPS)."),
+    device: str = typer.Option("cpu", help="cpu or cuda."),
+) -> None:
+    """Mesh the aortic root of a CT scan."""
+    from .pipeline import mesh_ct
+    from .snap.inference import ModelError
+
+    try:
+        summary = mesh_ct(image, out, method=method, model=model, centre_mm=center, device=device)
+    except (*USER_ERRORS, ModelError) as err:
+        _fail(str(err))
+    q = summary["quality"]["all"]
+    typer.echo(f"wrote {out}/mesh.vtu and mesh.inp in {summary['timings']['total']:.1f} s ({q['inverted']} inverted cells)")
+
+
+@app.command()
 def template(
     out: Path = typer.Option(..., "--out", help="Output mesh (.vtu); a .vtu.json sidecar is written beside it."),
     variant: Optional[str] = typer.Option(None, help="tricuspid or bicuspid (default: tricuspid)."),

@@ -1,0 +1,51 @@
+"""Snap inference: a CT and a crop centre in, the deformed template (world mm) out.
+
+A model is a checkpoint written by :mod:`snaptune.snap.train` (``best.pt`` / ``last.pt``) or
+a folder holding ``model.pt``; it carries its TrainConfig, so inference rebuilds exactly
+the network and template it was trained with.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..geometry.grid import ImageGrid
+from ..mesh.core import Mesh
+from .config import TrainConfig
+from .model import REFERENCE_SIZE, SnapModel
+from .preprocess import normalise, resample
+
+
+class ModelError(ValueError):
+    """A model file is missing or is not a snaptune snap checkpoint."""
+
+
+def load_model(path: str | Path, device: str = "cpu") -> SnapModel:
+    """Load a snap model from a checkpoint file or a model folder (``model.pt``)."""
+    path = Path(path)
+    if path.is_dir():
+        path = next((path / n for n in ("model.pt", "best.pt", "last.pt") if (path / n).is_file()), path / "model.pt")
+    if not path.is_file():
+        raise ModelError(f"no snap model at {path}; train one with `snaptune train` or pass --model")
+    try:
+        state = torch.load(path, map_location=device, weights_only=False)
+        model = SnapModel(TrainConfig(**state["config"]))
+        model.load_state_dict(state["model"])
+    except (KeyError, RuntimeError, TypeError) as err:
+        raise ModelError(f"{path} is not a snaptune snap checkpoint ({type(err).__name__})") from None
+    return model.eval()
+
+
+def predict(model: SnapModel, image: np.ndarray, grid: ImageGrid, centre_mm) -> tuple[Mesh, ImageGrid]:
+    """Deformed template (world mm) for a HU image on ``grid``, crop centred at ``centre_mm``."""
+    cfg = model.cfg
+    size = cfg.input_size
+    crop_in = ImageGrid.centred(centre_mm, (size,) * 3, (cfg.crop_mm / size,) * 3)
+    ref = ImageGrid.centred(centre_mm, (REFERENCE_SIZE,) * 3, (cfg.crop_mm / REFERENCE_SIZE,) * 3)
+    x = normalise(resample(image, grid, crop_in))[None, None]
+    with torch.no_grad():
+        vertices = model(x, ref)[0]
+    return model.template.copy(points=vertices.double().numpy()), ref
