@@ -64,3 +64,24 @@ def test_resume_continues_exactly(data, tmp_path):
     assert losses("full") == losses("part")
     with pytest.raises(FileNotFoundError, match="cannot resume"):
         train(cfg, data, tmp_path / "none", resume=True, progress=False)
+
+
+def test_augmentation_warp_moves_image_and_labels_together():
+    from snaptune.snap.augment import RandomWarp
+    from snaptune.snap.preprocess import crop_grid
+
+    crop = crop_grid([10.0, -5.0, 30.0], size=64, spacing=2.5)
+    warp = RandomWarp(np.random.default_rng(4), crop, max_mm=6.0)
+    pts = torch.as_tensor(np.random.default_rng(5).uniform(-50, 50, (200, 3)) + [10.0, -5.0, 30.0])
+    assert (warp.forward(warp.inverse(pts)) - pts).norm(dim=1).max() < 0.1  # mm
+    assert (warp.inverse(pts) - pts).norm(dim=1).max() > 1.0  # it does deform
+    # a bright ball at p in the source image appears at phi^-1(p) in the warped crop
+    source = ImageGrid((80, 80, 80), (2.0, 2.0, 2.0), (-70.0, -85.0, -50.0))
+    p = torch.tensor([[18.0, 2.0, 35.0]], dtype=torch.float64)
+    centres = source.voxel_to_world(torch.as_tensor(np.stack(np.meshgrid(*[np.arange(80)] * 3, indexing="ij"), -1)[..., ::-1].reshape(-1, 3).copy(), dtype=torch.float64))
+    ball = ((centres - p).norm(dim=1) < 6.0).float().reshape(80, 80, 80) * 1000.0
+    fine = crop_grid([10.0, -5.0, 30.0], size=128, spacing=1.25)
+    warped = resample(ball, source, fine, warp.forward)
+    k, j, i = np.nonzero(warped.numpy() > 500)
+    found = fine.voxel_to_world(torch.as_tensor(np.stack([i, j, k], 1).mean(0), dtype=torch.float64))
+    assert (found - warp.inverse(p)[0]).norm() < 0.6

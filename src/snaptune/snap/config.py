@@ -33,6 +33,8 @@ class TrainConfig(StageConfig):
     rotation_deg: float = Field(10.0, ge=0.0, description="augmentation: rotations up to ± this about each axis")
     scale: float = Field(0.1, ge=0.0, lt=0.5, description="augmentation: isotropic scaling up to ± this")
     intensity_aug: bool = True
+    deform_probability: float = Field(0.9, ge=0.0, le=1.0, description="probability of the random diffeomorphic warp")
+    deform_mm: float = Field(5.0, ge=0.0, le=15.0, description="largest displacement of that warp (mm)")
     val_fraction: float = Field(0.2, ge=0.0, lt=1.0)
     seed: int = 0
     checkpoint_every: int = Field(50, ge=1, description="steps between checkpoints")

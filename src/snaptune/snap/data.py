@@ -3,7 +3,8 @@
 Each draw picks a crop centred on the labels' bounding box plus Gaussian jitter, with a small
 random rotation and isotropic scaling, resamples the CT onto it at the network's input size
 (world-mm resampling: any spacing, any stored orientation), normalises HU to [0, 1] and
-randomises intensities (contrast, brightness, gamma, noise, blur, smooth bias field). Labels
+randomises intensities (contrast, brightness, gamma, noise, blur, smooth bias field); with
+probability 0.9 (config) a random diffeomorphic warp deforms image and labels together. Labels
 stay in world mm; the crop grid carries the geometry, so image and labels stay consistent.
 """
 
@@ -22,6 +23,7 @@ from ..io.dataset import DatasetError, list_cases, read_case
 from ..io.image import read_image
 from ..phantom.anatomy import rotation_matrix
 from .config import TrainConfig
+from .augment import RandomWarp
 from .preprocess import normalise, resample
 
 
@@ -65,7 +67,11 @@ def split(names: list[str], root: str | Path, fraction: float, seed: int) -> tup
 
 
 def draw_crop(case: TrainingCase, cfg: TrainConfig, rng: np.random.Generator | None, reference_spacing: float):
-    """(network input (1, 1, n, n, n), reference crop grid) for one case; ``rng=None``: no augmentation."""
+    """(network input (1, 1, n, n, n), reference crop grid, labels in world mm) for one case.
+
+    ``rng=None``: no augmentation. With probability ``deform_probability`` a random
+    diffeomorphic warp deforms image and labels consistently (:mod:`.augment`).
+    """
     centre, rotation, scale = case.centre, np.eye(3), 1.0
     if rng is not None:
         centre = centre + rng.normal(0.0, cfg.jitter_mm, 3)
@@ -75,10 +81,15 @@ def draw_crop(case: TrainingCase, cfg: TrainConfig, rng: np.random.Generator | N
     spacing = cfg.crop_mm * scale / size
     grid_in = ImageGrid.centred(centre, (size,) * 3, (spacing,) * 3, rotation)
     ref = ImageGrid.centred(centre, (128,) * 3, (reference_spacing * scale,) * 3, rotation)
-    x = normalise(resample(case.image, case.grid, grid_in))
+    labels = case.labels
+    warp = None
+    if rng is not None and rng.random() < cfg.deform_probability:
+        warp = RandomWarp(rng, ref, cfg.deform_mm)
+        labels = {k: warp.inverse(v).float() for k, v in labels.items()}
+    x = normalise(resample(case.image, case.grid, grid_in, warp.forward if warp else None))
     if rng is not None and cfg.intensity_aug:
         x = randomise_intensity(x, rng)
-    return x[None, None], ref
+    return x[None, None], ref, labels
 
 
 def randomise_intensity(x: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:

@@ -24,16 +24,26 @@ def crop_grid(centre_mm, size: int = 128, spacing: float = 1.25, rotation: np.nd
     return ImageGrid.centred(centre_mm, (size, size, size), (spacing, spacing, spacing), rotation)
 
 
-def resample(image: np.ndarray | torch.Tensor, source: ImageGrid, target: ImageGrid) -> torch.Tensor:
-    """HU image on ``source`` resampled onto ``target``: (D, H, W) float32 tensor."""
+def sample_world(image: np.ndarray | torch.Tensor, source: ImageGrid, world: torch.Tensor) -> torch.Tensor:
+    """HU at (N, 3) world points (trilinear; air outside the scan): (N,) float32."""
     img = torch.as_tensor(np.asarray(image, dtype=np.float32) if not torch.is_tensor(image) else image.float())
-    world = target.voxel_to_world(identity_grid(target.shape, torch.float64).reshape(-1, 3))
-    vox = source.world_to_voxel(world)
+    vox = source.world_to_voxel(world.double())
     limit = torch.as_tensor(source.voxel_size_xyz() - 1, dtype=vox.dtype)
     inside = ((vox >= -0.5) & (vox <= limit + 0.5)).all(-1)
     values = sample(img[None, None], vox.float()[None])[0, :, 0]
-    values = torch.where(inside, values, torch.full_like(values, AIR_HU))
-    return values.reshape(target.shape)
+    return torch.where(inside, values, torch.full_like(values, AIR_HU))
+
+
+def resample(image: np.ndarray | torch.Tensor, source: ImageGrid, target: ImageGrid, warp=None) -> torch.Tensor:
+    """HU image on ``source`` resampled onto ``target``: (D, H, W) float32 tensor.
+
+    ``warp`` (optional) maps (N, 3) world points to the world points to sample instead
+    (augmentation: the pulled-back image J(x) = I(warp(x))).
+    """
+    world = target.voxel_to_world(identity_grid(target.shape, torch.float64).reshape(-1, 3))
+    if warp is not None:
+        world = warp(world)
+    return sample_world(image, source, world).reshape(target.shape)
 
 
 def normalise(hu: torch.Tensor) -> torch.Tensor:

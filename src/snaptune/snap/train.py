@@ -43,7 +43,7 @@ def validation_cd(model: SnapModel, cases: list[TrainingCase]) -> float:
     values = []
     with torch.no_grad():
         for case in cases:
-            x, crop = draw_crop(case, model.cfg, None, spacing)
+            x, crop, _ = draw_crop(case, model.cfg, None, spacing)
             v = model(x, crop)[0]
             per_class = [
                 float(chamfer(v[nodes], case.labels[name], squared=False))
@@ -100,8 +100,8 @@ def train(cfg: TrainConfig, data_dir: str | Path, run_dir: str | Path, resume: b
         while step < total:
             t0 = time.perf_counter()
             case = train_cases[int(rng.integers(len(train_cases)))]
-            x, crop = draw_crop(case, cfg, rng, spacing)
-            loss, parts = model.loss(model(x, crop), case.labels)
+            x, crop, labels = draw_crop(case, cfg, rng, spacing)
+            loss, parts = model.loss(model(x, crop), labels)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
