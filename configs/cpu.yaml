@@ -6,7 +6,7 @@ levels: 4
 deep_supervision: 2
 dropout: 0.1
 lr: 0.001
-epochs: 40
+epochs: 20
 steps_per_epoch: 0
 jitter_mm: 5.0
 rotation_deg: 10.0

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..template.build import column_angles
 from ..template.params import TemplateParams
 from ..template.shape import RootShape
 
@@ -79,12 +80,10 @@ class Valve:
     """Leaflet shells of the template, as look-up tables over the angle about each apex."""
 
     def __init__(self, p: TemplateParams, shape: RootShape):
-        from ..template.build import _column_angles
-
         self.p, self.shape = p, shape
         n = p.n_leaflets
         self.apex_offset = (p.coaptation_gap / 2.0) / np.sin(np.pi / n)
-        cols = _column_angles(shape, 256).reshape(n, -1)  # fine columns: 257 per leaflet
+        cols = column_angles(shape, 256).reshape(n, -1)  # fine columns: 257 per leaflet
         self.tables = []
         for k in range(n):
             mid = shape.commissures[k] + shape.sector / 2.0

@@ -69,7 +69,7 @@ class _Points:
         return np.concatenate(self.chunks)
 
 
-def _column_angles(shape: RootShape, arc_cells: int) -> np.ndarray:
+def column_angles(shape: RootShape, arc_cells: int) -> np.ndarray:
     """Wall column angles: per sector a narrow gap cell at the commissure, then the leaflet."""
     gap = shape.p.coaptation_gap / shape.r_annulus
     u = np.linspace(0.0, 1.0, arc_cells + 1)
@@ -133,7 +133,7 @@ def build_template(params: TemplateParams | None = None) -> Mesh:
     n_leaf, n_arc, n_rad, L = p.n_leaflets, res.leaflet_arc_cells, res.leaflet_radial_cells, res.leaflet_layers
 
     # ---------------------------------------------------------------- aortic wall
-    theta_cols = _column_angles(shape, n_arc)
+    theta_cols = column_angles(shape, n_arc)
     theta, z, jc = _wall_grid(shape, res, theta_cols)
     lumen = shape.lumen_point(theta, z)
     normal = shape.lumen_normal(theta, z)
