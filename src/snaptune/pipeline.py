@@ -23,11 +23,10 @@ import numpy as np
 from .config import provenance
 from .evaluate import quality_report
 from .io.atomic import write_text_atomic
-from .io.dataset import write_label_surface
+from .io.dataset import write_base_surfaces
 from .io.image import read_image
 from .io.inp import write_inp
 from .io.vtu import write_vtu
-from .mesh.topology import triangulate
 
 
 class InputError(ValueError):
@@ -89,10 +88,7 @@ def mesh_ct(
     record = provenance(net.cfg, command="mesh", method=method, image=str(image_path), crop_centre_mm=centre.tolist())
     write_vtu(mesh, out_dir / "mesh.vtu", record)
     write_inp(mesh, out_dir / "mesh.inp")
-    for comp in mesh.components:
-        tri = triangulate(comp.base_faces)
-        used, inverse = np.unique(tri, return_inverse=True)
-        write_label_surface(mesh.points[used], inverse.reshape(-1, 3), out_dir / "surfaces" / f"{comp.name}.vtp")
+    write_base_surfaces(mesh, out_dir / "surfaces")
     timings["export"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_all
     summary = {

@@ -41,6 +41,18 @@ def write_label_surface(points: np.ndarray, triangles: np.ndarray, path: str | P
     return Path(path)
 
 
+def write_base_surfaces(mesh, folder: str | Path) -> list[Path]:
+    """Each component's base surface as ``folder/<name>.vtp`` (triangles, only its own points)."""
+    from ..mesh.topology import triangulate
+
+    paths = []
+    for comp in mesh.components:
+        tri = triangulate(comp.base_faces)
+        used, inverse = np.unique(tri, return_inverse=True)
+        paths.append(write_label_surface(mesh.points[used], inverse.reshape(-1, 3), Path(folder) / f"{comp.name}.vtp"))
+    return paths
+
+
 def read_label_points(path: str | Path) -> np.ndarray:
     """Label points (N, 3) in world mm from .vtp / .stl / .ply (vertices) or .npy (array)."""
     path = Path(path)

@@ -22,10 +22,9 @@ from tqdm import tqdm
 
 from .. import __version__
 from ..geometry.grid import ImageGrid
-from ..io.dataset import write_label_surface
+from ..io.dataset import write_base_surfaces
 from ..io.image import write_image
 from ..io.vtu import write_vtu
-from ..mesh.topology import triangulate
 from .anatomy import sample_anatomy
 from .config import GENERATOR_VERSION, PhantomConfig
 from .render import draw_intensities, render
@@ -67,10 +66,7 @@ def generate_case(out_dir: str | Path, seed: int, index: int, cfg: PhantomConfig
     try:
         write_image(image, grid, tmp / "image.nii.gz")
         write_image(calcium, grid, tmp / "calcium.nii.gz")
-        for comp in mesh.components:
-            tri = triangulate(comp.base_faces)
-            used, inverse = np.unique(tri, return_inverse=True)
-            write_label_surface(mesh.points[used], inverse.reshape(-1, 3), tmp / "labels" / f"{comp.name}.vtp")
+        write_base_surfaces(mesh, tmp / "labels")
         meta = case_record(seed, index, cfg, anatomy, grid, offset, hu, psf, noise, nodules, calcium)
         meta["seconds"] = round(time.perf_counter() - t0, 2)
         write_vtu(mesh, tmp / "mesh.vtu", {"generator": "snaptune phantom", "case": meta["case"], "seed": seed})
