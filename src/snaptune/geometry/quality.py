@@ -96,9 +96,3 @@ def tet_min_dihedral_angle(corners: torch.Tensor) -> torch.Tensor:
         v = _unit(v - (v * e).sum(-1, keepdim=True) * e)
         angles.append(torch.rad2deg(torch.arccos((u * v).sum(-1).clamp(-1.0, 1.0))))
     return torch.stack(angles, dim=1).min(dim=1).values
-
-
-def signed_volume_tet(corners: torch.Tensor) -> torch.Tensor:
-    """Signed volume det[p1-p0, p2-p0, p3-p0] / 6 of (n, 4, 3) corners (mm³)."""
-    p0, p1, p2, p3 = corners.unbind(dim=1)
-    return torch.linalg.det(torch.stack([p1 - p0, p2 - p0, p3 - p0], dim=1)) / 6.0
