@@ -77,3 +77,14 @@ def test_unknown_export_format(tmp_path):
 
 def test_version():
     assert "snaptune" in _ok(["--version"]).output
+
+
+def test_every_documented_command_exists():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    documented = set(re.findall(r"^snaptune (\w+)", readme, flags=re.M))
+    assert documented >= {"template", "quality", "export", "simulate", "render", "phantom", "train", "mesh"}
+    for command in documented:
+        assert runner.invoke(app, [command, "--help"]).exit_code == 0, command
