@@ -84,7 +84,8 @@ def test_every_documented_command_exists():
     from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    documented = set(re.findall(r"^snaptune (\w+)", readme, flags=re.M))
+    code = "\n".join(re.findall(r"```bash\n(.*?)```", readme, flags=re.S))
+    documented = set(re.findall(r"^snaptune (\w+)", code, flags=re.M))
     assert documented >= {"template", "quality", "export", "simulate", "render", "phantom", "train", "mesh"}
     for command in documented:
         assert runner.invoke(app, [command, "--help"]).exit_code == 0, command
