@@ -79,9 +79,7 @@ def _label_grid(grid: ImageGrid, anatomy: Anatomy, scene: HeartScene, root_centr
     todo = mixed[np.ix_(*cell)]
     todo |= forced
     idx = np.flatnonzero(todo)
-    for start in range(0, len(idx), CHUNK):
-        part = idx[start : start + CHUNK]
-        labels.reshape(-1)[part] = _labels_at(grid, part, anatomy, scene, root_centre)
+    labels.reshape(-1)[idx] = _labels_at(grid, idx, anatomy, scene, root_centre)
     return labels
 
 

@@ -145,7 +145,7 @@ def build_template(params: TemplateParams | None = None) -> Mesh:
     wall_block = np.concatenate([wall_ids, wall_ids[:, :1]], axis=1).transpose(2, 1, 0)
     cells = [hex_cells(wall_block)]
     comp = [np.zeros(len(cells[0]), dtype=np.int32)]
-    thick = [_edge_direction(pts, cells[0], [(0, 1), (3, 2), (4, 5), (7, 6)])]
+    thick_pairs = [[(0, 1), (3, 2), (4, 5), (7, 6)]]
 
     # ---------------------------------------------------------------- leaflets
     e = (p.coaptation_gap / 2.0) / np.sin(np.pi / n_leaf)
@@ -173,7 +173,7 @@ def build_template(params: TemplateParams | None = None) -> Mesh:
         c = hex_cells(leaf_ids)
         cells.append(c)
         comp.append(np.full(len(c), 1 + k, dtype=np.int32))
-        thick.append(_edge_direction(pts, c, [(0, 4), (1, 5), (2, 6), (3, 7)]))
+        thick_pairs.append([(0, 4), (1, 5), (2, 6), (3, 7)])
         attach_sets[f"leaflet_{k + 1}_attachment"] = ring_ids.reshape(-1)
         vent_node_sets.append(leaf_ids[:, :, 0].reshape(-1))
 
@@ -206,7 +206,7 @@ def build_template(params: TemplateParams | None = None) -> Mesh:
     c = hex_cells(lv_block)
     cells.append(c)
     comp.append(np.full(len(c), n_leaf + 1, dtype=np.int32))
-    thick.append(_edge_direction(pts, c, [(0, 3), (1, 2), (4, 7), (5, 6)]))
+    thick_pairs.append([(0, 3), (1, 2), (4, 7), (5, 6)])
 
     # ---------------------------------------------------------------- assembly
     points = pts.array()
@@ -217,7 +217,7 @@ def build_template(params: TemplateParams | None = None) -> Mesh:
         blocks=[CellBlock("hexahedron", hexes)],
         component=np.concatenate(comp),
         components=[Component(name) for name in names],
-        thickness_dir=np.concatenate(thick),
+        thickness_dir=np.concatenate([_edge_direction(points, c, pairs) for c, pairs in zip(cells, thick_pairs)]),
         node_sets={
             "aorta_distal_ring": wall_ids[-1].reshape(-1),
             "lv_base_ring": lv_ids[-1].reshape(-1),
@@ -235,9 +235,8 @@ def build_template(params: TemplateParams | None = None) -> Mesh:
     return mesh
 
 
-def _edge_direction(pts: _Points, cells: np.ndarray, pairs) -> np.ndarray:
+def _edge_direction(xyz: np.ndarray, cells: np.ndarray, pairs) -> np.ndarray:
     """Unit mean of the given (from, to) corner edges of each cell: its thickness direction."""
-    xyz = pts.array()
     v = sum(xyz[cells[:, b]] - xyz[cells[:, a]] for a, b in pairs)
     return _unit(v)
 
