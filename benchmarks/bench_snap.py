@@ -1,10 +1,11 @@
 """Benchmark: snap on held-out phantoms — CD, HD, thickness error, |Jac|, skew, run time.
 
-Usage: python benchmarks/bench_snap.py MODEL DATA_DIR [--limit N]
-MODEL is a training run folder (best.pt) or a model.pt; DATA_DIR a dataset of cases never
-used in training. The crop centre is the labels' bounding-box centre (as in training; the
-automatic region of interest is not part of this measurement). Prints one row per case,
-then mean ± std, beside the undeformed template placed at the same centre.
+Usage: python benchmarks/bench_snap.py MODEL DATA_DIR [--limit N] [--roi labels|locator]
+MODEL is a training run folder (best.pt), a model.pt or ``shipped:snap-vol``; DATA_DIR a
+dataset of cases never used in training. The crop centre is the labels' bounding-box centre
+(``--roi labels``, as in training) or the shipped locator's (``--roi locator``: the run time
+then includes it). RT = read + (locate) + preprocess + snap. Prints one row per case, then
+mean ± std, beside the undeformed template placed at the same centre.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ import numpy as np
 from snaptune.evaluate import quality_report, surface_distances, thickness_error
 from snaptune.io.dataset import list_cases, read_case
 from snaptune.io.image import read_image
+from snaptune.locate import load_locator, locate_root
+from snaptune.io.dataset import root_centre
+from snaptune.models import shipped_model
 from snaptune.snap.inference import load_model, predict
 
 
@@ -29,16 +33,17 @@ def main() -> None:
     parser.add_argument("model")
     parser.add_argument("data")
     parser.add_argument("--limit", type=int, default=0)
+    parser.add_argument("--roi", choices=["labels", "locator"], default="labels")
     args = parser.parse_args()
-    model = load_model(args.model)
+    model = load_model(shipped_model(args.model[8:]) if args.model.startswith("shipped:") else args.model)
+    locator = load_locator() if args.roi == "locator" else None
     rows = {"snap": [], "template": []}
     cases = list_cases(args.data)[: args.limit or None]
     for folder in cases:
         case = read_case(folder)
         t0 = time.perf_counter()
         image, grid = read_image(case.image)
-        pts = np.concatenate(list(case.labels.values()))
-        centre = (pts.min(0) + pts.max(0)) / 2.0
+        centre = root_centre(case.labels) if locator is None else locate_root(image, grid, locator).centre_mm
         mesh, _ = predict(model, image, grid, centre)
         seconds = time.perf_counter() - t0
         undeformed, _ = predict_identity(model, centre)
@@ -55,8 +60,6 @@ def main() -> None:
 
 def predict_identity(model, centre):
     """The undeformed template placed like the prediction (the untrained network's output)."""
-    import torch
-
     crop = model.reference_crop(centre)
     v0 = model.initial_vertices(crop)
     return model.template.copy(points=crop.voxel_to_world(v0.double()).numpy()), crop

@@ -6,6 +6,7 @@ levels: 5
 deep_supervision: 2
 dropout: 0.1
 lr: 0.0001
+lr_schedule: constant
 epochs: 8000
 lambda_strain: 1.0
 lambda_thickness: 10.0

@@ -63,7 +63,7 @@ def test_mesh_from_nifti_and_dicom(setup, tmp_path):
             _write_dicom(image, grid, source)
         summary = mesh_ct(source, tmp_path / name, model=root / "run", centre_mm=centre)
         out = tmp_path / name
-        assert (out / "mesh.vtu").is_file() and (out / "mesh.inp").is_file()
+        assert (out / "mesh.vtu").is_file() and (out / "mesh.inp").is_file() and (out / "overlay.png").is_file()
         assert sorted(p.stem for p in (out / "surfaces").glob("*.vtp")) == sorted(case.labels)
         assert set(summary["timings"]) >= {"load", "preprocess", "snap", "export", "total"}
         assert summary["quality"]["all"]["inverted"] == 0
@@ -93,14 +93,27 @@ def test_bad_images_are_rejected(make, words):
 def test_cli_errors(setup, tmp_path):
     root, case, centre = setup
     runner = CliRunner()
-    r = runner.invoke(app, ["mesh", str(case.image), "--out", str(tmp_path / "o"), "--model", str(root / "run")])
-    assert r.exit_code == 2 and "--center" in r.stderr
+    noise = tmp_path / "noise.nii.gz"
+    image, grid = read_image(case.image)
+    write_image(np.random.default_rng(1).uniform(-1000, 1000, image.shape).astype(np.int16), grid, noise)
+    r = runner.invoke(app, ["mesh", str(noise), "--out", str(tmp_path / "o"), "--model", str(root / "run")])
+    assert r.exit_code == 2 and ("no plausible aortic root" in r.stderr or "no contrast-enhanced blood" in r.stderr)
+    assert not (tmp_path / "o" / "mesh.vtu").exists()
     r = runner.invoke(app, ["mesh", str(tmp_path / "missing.nii.gz"), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "does not exist" in r.stderr
     r = runner.invoke(app, ["mesh", str(case.image), "--out", str(tmp_path / "o"), "--center", *map(str, centre), "--model", str(tmp_path)])
     assert r.exit_code == 2 and "no snap model" in r.stderr
     flat = tmp_path / "flat.nii.gz"
-    image, grid = read_image(case.image)
     write_image(np.zeros_like(image), grid, flat)
     r = runner.invoke(app, ["mesh", str(flat), "--out", str(tmp_path / "o"), "--center", "0", "0", "0"])
     assert r.exit_code == 2 and "constant" in r.stderr
+
+
+def test_mesh_finds_the_root_by_itself(setup, tmp_path):
+    root, case, centre = setup
+    summary = mesh_ct(case.image, tmp_path, model=root / "run")
+    assert summary["roi"]["source"] == "locator" and summary["roi"]["confidence"] > 0.3
+    assert np.linalg.norm(np.array(summary["crop_centre_mm"]) - centre) < 10.0
+    assert "locate" in summary["timings"]
+    r = CliRunner().invoke(app, ["locate", str(case.image)])
+    assert r.exit_code == 0 and np.linalg.norm(np.array(json.loads(r.stdout)["centre_mm"]) - centre) < 10.0

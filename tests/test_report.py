@@ -25,3 +25,19 @@ def test_overview_png(template, tmp_path):
         close = np.abs(image - colour).sum(axis=2) < 60
         assert close.sum() > 500
     assert [p.name for p in tmp_path.iterdir()] == ["o.png"]
+
+
+def test_section_of_a_sphere_is_a_circle_in_every_plane():
+    import pyvista as pv
+
+    from snaptune.report.slices import PLANES, section_segments
+
+    centre = np.array([12.0, -30.0, 55.0])
+    sphere = pv.Sphere(radius=10.0, center=centre, theta_resolution=60, phi_resolution=60).triangulate()
+    tris = np.asarray(sphere.faces).reshape(-1, 4)[:, 1:]
+    for plane in PLANES:
+        seg = section_segments(np.asarray(sphere.points), tris, centre + [0.0, 0.0, 0.0], plane, size_mm=100.0, pixel_mm=0.5)
+        r = np.linalg.norm(seg.reshape(-1, 2) - (200 - 1) / 2.0, axis=1) * 0.5  # mm
+        assert len(seg) > 50 and np.all(np.abs(r - 10.0) < 0.1)
+    # a plane that misses the sphere cuts nothing
+    assert len(section_segments(np.asarray(sphere.points), tris, centre + [0.0, 0.0, 11.0], "axial")) == 0

@@ -40,7 +40,7 @@ def test_untrained_network_predicts_identity():
 
 
 def test_training_lowers_the_loss(data, tmp_path):
-    cfg = TrainConfig(epochs=12, intensity_aug=False, jitter_mm=0.0, rotation_deg=0.0, scale=0.0, **TINY)
+    cfg = TrainConfig(epochs=12, lr_schedule="constant", intensity_aug=False, jitter_mm=0.0, rotation_deg=0.0, scale=0.0, **TINY)
     train(cfg, data, tmp_path, progress=False)
     rows = (tmp_path / "log.csv").read_text().splitlines()[1:]
     chamfer = [float(r.split(",")[3]) for r in rows]
@@ -85,3 +85,46 @@ def test_augmentation_warp_moves_image_and_labels_together():
     k, j, i = np.nonzero(warped.numpy() > 500)
     found = fine.voxel_to_world(torch.as_tensor(np.stack([i, j, k], 1).mean(0), dtype=torch.float64))
     assert (found - warp.inverse(p)[0]).norm() < 0.6
+
+
+@pytest.mark.parametrize("mode", ["smooth", "surface"])
+def test_smooth_and_surface_modes_train_and_fine_tune_from_vol(data, tmp_path, mode):
+    vol = train(TrainConfig(epochs=2, **TINY), data, tmp_path / "vol", progress=False)
+    assert vol["step"] == 2
+    cfg = TrainConfig(epochs=3, mode=mode, init=str(tmp_path / "vol" / "last.pt"), **TINY)
+    train(cfg, data, tmp_path / mode, progress=False)
+    rows = [r.split(",") for r in (tmp_path / mode / "log.csv").read_text().splitlines()[1:]]
+    assert len(rows) == 3 and all(float(r[4]) >= 0.0 for r in rows)
+    # starting from the vol weights: the first fine-tuning step sees vol's deformation, not the identity
+    init = torch.load(tmp_path / "vol" / "last.pt", weights_only=False)["model"]
+    assert any(float(v.abs().sum()) > 0 for k, v in init.items() if "heads" in k)
+    with pytest.raises(FileNotFoundError, match="init checkpoint"):
+        train(cfg.model_copy(update={"init": str(tmp_path / "missing.pt")}), data, tmp_path / "x", progress=False)
+
+
+def test_cuda_request_without_cuda_is_a_clear_error(data, tmp_path):
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA; the error path is for CPU-only machines")
+    with pytest.raises(ValueError, match="CUDA is not available"):
+        train(TrainConfig(epochs=1, **TINY), data, tmp_path, device="cuda", progress=False)
+
+
+def test_two_process_ddp_training_with_torchrun(data, tmp_path):
+    """torchrun --nproc_per_node 2 (Gloo on CPU): both ranks step together, rank 0 logs and checkpoints."""
+    import subprocess
+    import sys
+
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text("\n".join(f"{k}: {v}" for k, v in {**TINY, "epochs": 3}.items()))
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m", "snaptune",
+           "train", str(cfg), "--data", str(data), "--out", str(tmp_path / "run")]
+    env = {**__import__("os").environ, "OMP_NUM_THREADS": "1"}
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]
+    assert len(rows) == 3
+    import json
+
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["world_size"] == 2
+    state = torch.load(tmp_path / "run" / "last.pt", weights_only=False)
+    assert state["step"] == 3 and not any(k.startswith("net.module") for k in state["model"])

@@ -51,20 +51,40 @@ def mesh(
     image: Path = typer.Argument(..., metavar="IMAGE", help="CT: NIfTI, NRRD, MHA or a DICOM series folder."),
     out: Path = typer.Option(..., "--out", help="Output folder (mesh.vtu, mesh.inp, surfaces/, summary.json)."),
     method: str = typer.Option("snap", help="snap (snap-and-tune follows)."),
-    model: Optional[Path] = typer.Option(None, "--model", help="Snap model: a training run folder or a model.pt."),
-    center: Optional[tuple[float, float, float]] = typer.Option(None, "--center", help="Crop centre X Y Z (world mm, LPS)."),
+    model: Optional[Path] = typer.Option(None, "--model", help="Snap model: a training run folder or a model.pt (default: shipped snap-vol)."),
+    center: Optional[tuple[float, float, float]] = typer.Option(None, "--center", help="Crop centre X Y Z (world mm, LPS); default: found automatically."),
+    locator: Optional[Path] = typer.Option(None, "--locator", help="Locator model (default: the shipped one)."),
     device: str = typer.Option("cpu", help="cpu or cuda."),
 ) -> None:
     """Mesh the aortic root of a CT scan."""
     from .pipeline import mesh_ct
-    from .snap.inference import ModelError
 
     try:
-        summary = mesh_ct(image, out, method=method, model=model, centre_mm=center, device=device)
-    except (*USER_ERRORS, ModelError) as err:
+        summary = mesh_ct(image, out, method=method, model=model, centre_mm=center, device=device, locator=locator)
+    except USER_ERRORS as err:
         _fail(str(err))
     q = summary["quality"]["all"]
-    typer.echo(f"wrote {out}/mesh.vtu and mesh.inp in {summary['timings']['total']:.1f} s ({q['inverted']} inverted cells)")
+    c = ", ".join(f"{v:.1f}" for v in summary["crop_centre_mm"])
+    typer.echo(f"root at ({c}) mm [{summary['roi']['source']}]; wrote {out}/mesh.vtu and mesh.inp in {summary['timings']['total']:.1f} s ({q['inverted']} inverted cells)")
+
+
+@app.command()
+def locate(
+    image: Path = typer.Argument(..., metavar="IMAGE", help="CT: NIfTI, NRRD, MHA or a DICOM series folder."),
+    locator: Optional[Path] = typer.Option(None, "--locator", help="Locator model (default: the shipped one)."),
+) -> None:
+    """Find the aortic root: print its centre (world mm, LPS) and the locator's confidence as JSON."""
+    from .io.image import read_image
+    from .locate import load_locator, locate_root
+    from .pipeline import check_ct
+
+    try:
+        ct, grid = read_image(image)
+        check_ct(ct, grid.spacing)
+        found = locate_root(ct, grid, load_locator(locator))
+    except USER_ERRORS as err:
+        _fail(str(err))
+    typer.echo(json.dumps(found.as_dict()))
 
 
 @app.command()
@@ -181,16 +201,37 @@ def train(
     out: Path = typer.Option(..., "--out", help="Run folder: config.json, log.csv, last.pt, best.pt."),
     resume: bool = typer.Option(False, "--resume", help="Continue from RUN_DIR/last.pt at the same step."),
     max_steps: Optional[int] = typer.Option(None, "--max-steps", help="Stop after this many steps in total."),
+    device: str = typer.Option("cpu", help="cpu or cuda (under torchrun: one GPU per process)."),
 ) -> None:
-    """Train the snap network (modes vol, smooth, surface) on CPU."""
+    """Train the snap network (modes vol, smooth, surface); several GPUs: torchrun --nproc_per_node N."""
     from .snap.config import TrainConfig
     from .snap.train import train as run
 
     try:
-        result = run(TrainConfig.from_file(config), data, out, resume=resume, max_steps=max_steps)
+        result = run(TrainConfig.from_file(config), data, out, resume=resume, max_steps=max_steps, device=device)
     except USER_ERRORS as err:
         _fail(str(err))
     typer.echo(f"step {result['step']}: best validation CD {result['best_val_cd_mm']:.3f} mm; checkpoints in {out}")
+
+
+@app.command("train-locator")
+def train_locator(
+    data: Path = typer.Option(..., "--data", help="Dataset folder (docs/data-format.md)."),
+    out: Path = typer.Option(..., "--out", help="Run folder: config.json, log.csv, tb/, last.pt, best.pt."),
+    config: Optional[Path] = typer.Option(None, "--config", help="LocatorConfig YAML (defaults otherwise)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from RUN_DIR/last.pt."),
+    max_steps: Optional[int] = typer.Option(None, "--max-steps", help="Stop after this many steps in total."),
+) -> None:
+    """Train the locator (automatic region of interest) on a labelled dataset."""
+    from .locate.config import LocatorConfig
+    from .locate.train import train_locator as run
+
+    try:
+        cfg = LocatorConfig.from_file(config) if config else LocatorConfig()
+        result = run(cfg, data, out, resume=resume, max_steps=max_steps)
+    except USER_ERRORS as err:
+        _fail(str(err))
+    typer.echo(f"step {result['step']}: best validation error {result['best_val_error_mm']:.2f} mm; checkpoints in {out}")
 
 
 @app.command()

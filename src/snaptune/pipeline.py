@@ -5,10 +5,12 @@
     out_dir/mesh.vtu (+ .vtu.json)   the mesh in world mm (overlays the CT)
     out_dir/mesh.inp                 CalculiX / Abaqus model
     out_dir/surfaces/<class>.vtp     predicted base surfaces, label class names
-    out_dir/summary.json             crop centre, timings per stage, quality per part, versions, config
+    out_dir/summary.json             crop centre, ROI, timings per stage, quality per part, versions, config
+    out_dir/overlay.png              the base surfaces cut on axial/coronal/sagittal CT slices (QC)
 
-Stages so far: load, preprocess (input checks, crop), snap, export. Later stages (tune,
-attach) and the automatic region of interest slot in here.
+Stages so far: load, locate (automatic region of interest, unless a centre is given),
+preprocess (input checks, model loading), snap, export. Later stages (tune, attach) slot in
+after snap.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from .io.dataset import write_base_surfaces
 from .io.image import read_image
 from .io.inp import write_inp
 from .io.vtu import write_vtu
+from .report.overlay import overlay_row, write_overlay
 
 
 class InputError(ValueError):
@@ -59,8 +62,14 @@ def mesh_ct(
     model: str | Path | None = None,
     centre_mm=None,
     device: str = "cpu",
+    locator: str | Path | None = None,
 ) -> dict[str, Any]:
-    """Mesh the aortic root of one CT; returns the summary written to summary.json."""
+    """Mesh the aortic root of one CT; returns the summary written to summary.json.
+
+    ``model`` / ``locator``: snap and locator checkpoints (default: the shipped ones);
+    ``centre_mm``: crop centre (world mm, LPS) instead of the automatic region of interest.
+    """
+    from .locate import load_locator, locate_root
     from .snap.inference import load_model, predict
 
     if method != "snap":
@@ -70,13 +79,16 @@ def mesh_ct(
     t = time.perf_counter()
     image, grid = read_image(image_path)
     timings["load"] = time.perf_counter() - t
-    t = time.perf_counter()
     check_ct(image, grid.spacing)
+    t = time.perf_counter()
     if centre_mm is None:
-        raise InputError("automatic region-of-interest finding is not available yet: pass --center X Y Z (world mm, LPS)")
-    centre = np.asarray(centre_mm, dtype=np.float64)
-    if model is None:
-        raise InputError("no shipped snap weights yet: pass --model RUN_DIR (a `snaptune train` run) or a model.pt")
+        found = locate_root(image, grid, load_locator(locator, device))
+        centre, roi = found.centre_mm, {"source": "locator", **found.as_dict()}
+        timings["locate"] = time.perf_counter() - t
+    else:
+        centre = np.asarray(centre_mm, dtype=np.float64)
+        roi = {"source": "user", "centre_mm": centre.tolist()}
+    t = time.perf_counter()
     net = load_model(model, device)
     timings["preprocess"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -89,12 +101,16 @@ def mesh_ct(
     write_vtu(mesh, out_dir / "mesh.vtu", record)
     write_inp(mesh, out_dir / "mesh.inp")
     write_base_surfaces(mesh, out_dir / "surfaces")
+    q = quality_report(mesh)
+    title = f"{Path(image_path).name}: crop centre {np.round(centre, 1).tolist()} mm ({roi['source']}), {q['all']['inverted']} inverted cells"
+    write_overlay(out_dir / "overlay.png", [overlay_row(title, image, grid, mesh, centre, crop_mm=net.cfg.crop_mm)])
     timings["export"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_all
     summary = {
         "crop_centre_mm": centre.tolist(),
+        "roi": roi,
         "timings": {k: round(v, 3) for k, v in timings.items()},
-        "quality": quality_report(mesh),
+        "quality": q,
         **record,
     }
     write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))

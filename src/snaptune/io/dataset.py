@@ -110,3 +110,10 @@ def list_cases(root: str | Path) -> list[Path]:
     if not root.is_dir():
         raise DatasetError(f"dataset folder {root} does not exist")
     return sorted(p for p in root.iterdir() if p.is_dir() and (p / "labels").is_dir() and not p.name.startswith("."))
+
+
+def root_centre(labels: dict[str, np.ndarray]) -> np.ndarray:
+    """Centre of the bounding box of all label points (world mm): where snap crops are centred
+    in training and what the locator learns to find."""
+    pts = np.concatenate([np.asarray(v) for v in labels.values()])
+    return (pts.min(axis=0) + pts.max(axis=0)) / 2.0

@@ -19,7 +19,7 @@ import torch
 from scipy.ndimage import gaussian_filter
 
 from ..geometry.grid import ImageGrid
-from ..io.dataset import DatasetError, list_cases, read_case
+from ..io.dataset import DatasetError, list_cases, read_case, root_centre
 from ..io.image import read_image
 from ..phantom.anatomy import rotation_matrix
 from .config import TrainConfig
@@ -42,8 +42,7 @@ def load_cases(root: str | Path) -> list[TrainingCase]:
     for folder in list_cases(root):
         case = read_case(folder)
         image, grid = read_image(case.image)
-        pts = np.concatenate(list(case.labels.values()))
-        centre = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+        centre = root_centre(case.labels)
         labels = {k: torch.as_tensor(v, dtype=torch.float32) for k, v in case.labels.items()}
         cases.append(TrainingCase(folder.name, torch.as_tensor(image.astype(np.float32)), grid, labels, centre))
     if not cases:

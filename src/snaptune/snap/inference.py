@@ -14,6 +14,7 @@ import torch
 
 from ..geometry.grid import ImageGrid
 from ..mesh.core import Mesh
+from ..models import checkpoint_file, shipped_model
 from .config import TrainConfig
 from .model import REFERENCE_SIZE, SnapModel
 from .preprocess import normalise, resample
@@ -23,20 +24,20 @@ class ModelError(ValueError):
     """A model file is missing or is not a snaptune snap checkpoint."""
 
 
-def load_model(path: str | Path, device: str = "cpu") -> SnapModel:
-    """Load a snap model from a checkpoint file or a model folder (``model.pt``)."""
-    path = Path(path)
-    if path.is_dir():
-        path = next((path / n for n in ("model.pt", "best.pt", "last.pt") if (path / n).is_file()), path / "model.pt")
+def load_model(path: str | Path | None = None, device: str = "cpu", mode: str = "vol") -> SnapModel:
+    """Load a snap model from a checkpoint file or a model folder, else the shipped ``snap-<mode>``."""
+    path = checkpoint_file(shipped_model(f"snap-{mode}") if path is None else path)
     if not path.is_file():
         raise ModelError(f"no snap model at {path}; train one with `snaptune train` or pass --model")
     try:
-        state = torch.load(path, map_location=device, weights_only=False)
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        if state.get("kind", "snap") != "snap":
+            raise TypeError(f"a {state['kind']} checkpoint")
         model = SnapModel(TrainConfig(**state["config"]))
         model.load_state_dict(state["model"])
     except (KeyError, RuntimeError, TypeError) as err:
-        raise ModelError(f"{path} is not a snaptune snap checkpoint ({type(err).__name__})") from None
-    return model.eval()
+        raise ModelError(f"{path} is not a snaptune snap checkpoint ({err})") from None
+    return model.to_device(device).eval()
 
 
 def predict(model: SnapModel, image: np.ndarray, grid: ImageGrid, centre_mm) -> tuple[Mesh, ImageGrid]:
@@ -45,7 +46,7 @@ def predict(model: SnapModel, image: np.ndarray, grid: ImageGrid, centre_mm) -> 
     size = cfg.input_size
     crop_in = ImageGrid.centred(centre_mm, (size,) * 3, (cfg.crop_mm / size,) * 3)
     ref = ImageGrid.centred(centre_mm, (REFERENCE_SIZE,) * 3, (cfg.crop_mm / REFERENCE_SIZE,) * 3)
-    x = normalise(resample(image, grid, crop_in))[None, None]
+    x = normalise(resample(image, grid, crop_in))[None, None].to(model.device)
     with torch.no_grad():
-        vertices = model(x, ref)[0]
-    return model.template.copy(points=vertices.double().numpy()), ref
+        vertices = model(x, ref)[0][0]
+    return model.template.copy(points=vertices.double().cpu().numpy()), ref

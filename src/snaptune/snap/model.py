@@ -30,7 +30,7 @@ REFERENCE_SIZE = 128  # control grid defined on the 128³ crop
 
 
 class SnapModel(torch.nn.Module):
-    def __init__(self, cfg: TrainConfig):
+    def __init__(self, cfg: TrainConfig, device: str | torch.device = "cpu"):
         super().__init__()
         self.cfg = cfg
         self.params = TemplateParams(resolution=cfg.template_resolution)
@@ -39,10 +39,17 @@ class SnapModel(torch.nn.Module):
         self.control = ControlGrid((REFERENCE_SIZE,) * 3, cfg.control_spacing)
         self.template_centre = np.array([0.0, 0.0, self.params.sinus_height / 2.0])
         self.classes = [c.name for c in self.template.components]
-        self.base_nodes = [torch.as_tensor(np.unique(c.base_faces)) for c in self.template.components]
-        self.strain = StrainEnergy(self.template, cfg.lambda_thickness)
+        self.to_device(device)
+
+    def to_device(self, device: str | torch.device) -> "SnapModel":
+        """Move the network and every loss constant (node lists, strain, surface terms) to ``device``."""
+        self.device = torch.device(device)
+        self.net.to(self.device)
+        self.base_nodes = [torch.as_tensor(np.unique(c.base_faces), device=self.device) for c in self.template.components]
+        self.strain = StrainEnergy(self.template, self.cfg.lambda_thickness, device=self.device)
         tris = np.concatenate([triangulate(c.base_faces) for c in self.template.components])
-        self.surface = SurfaceRegularizer(tris, self.template.points)
+        self.surface = SurfaceRegularizer(tris, self.template.points, device=self.device)
+        return self
 
     def reference_crop(self, centre_mm, rotation=None) -> ImageGrid:
         spacing = self.cfg.crop_mm / REFERENCE_SIZE
@@ -53,31 +60,35 @@ class SnapModel(torch.nn.Module):
         m = np.asarray(crop.direction)
         centre = crop.voxel_to_world(torch.tensor([(REFERENCE_SIZE - 1) / 2.0] * 3, dtype=torch.float64)).numpy()
         world = (self.template.points - self.template_centre) @ m.T + centre
-        return crop.world_to_voxel(torch.as_tensor(world)).float()
+        return crop.world_to_voxel(torch.as_tensor(world)).float().to(self.device)
 
-    def forward(self, image: torch.Tensor, crop: ImageGrid) -> list[torch.Tensor]:
-        """Vertices (world mm) predicted by every head for a (1, 1, n, n, n) normalised crop."""
-        ctrl = self.net(image, self.control.shape, self.control.spacing, REFERENCE_SIZE)
+    def forward(self, image: torch.Tensor, crop: ImageGrid, net: torch.nn.Module | None = None) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """(vertices (world mm) of every head, their control values) for a (1, 1, n, n, n) normalised crop.
+
+        ``net``: the network to run instead of ``self.net`` (its DDP wrapper when training on several processes).
+        """
+        ctrl = (net or self.net)(image, self.control.shape, self.control.spacing, REFERENCE_SIZE)
         v0 = self.initial_vertices(crop)
         out = []
         for c in ctrl:
             vox = integrate_points(c, self.control.spacing, v0)
             out.append(crop.voxel_to_world(vox.double()).float())
-        self._last_ctrl = ctrl
-        return out
+        return out, ctrl
 
-    def loss(self, vertices: list[torch.Tensor], labels: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
-        """Weighted loss over heads; returns (loss, {"chamfer": mm², "reg": ...}) of the finest head."""
+    def loss(self, vertices: list[torch.Tensor], ctrl: list[torch.Tensor], labels: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        """Weighted loss over heads (vertices and control values from :meth:`forward`, labels in world mm).
+
+        Returns (loss, {"chamfer": mm², "reg": ...}) with the parts of the finest head."""
         cfg = self.cfg
         weights = np.array([0.5**k for k in range(len(vertices))])
         weights = weights / weights.sum()
         total, parts = 0.0, {}
         for k, (v, w) in enumerate(zip(vertices, weights)):
-            cd = torch.stack([chamfer(v[nodes], labels[name].float()) for name, nodes in zip(self.classes, self.base_nodes) if name in labels]).mean()
+            cd = torch.stack([chamfer(v[nodes], labels[name].float().to(v.device)) for name, nodes in zip(self.classes, self.base_nodes) if name in labels]).mean()
             if cfg.mode == "vol":
                 reg = cfg.lambda_strain * self.strain(v)
             elif cfg.mode == "smooth":
-                reg = cfg.lambda_bending * bending_energy(self._last_ctrl[k])
+                reg = cfg.lambda_bending * bending_energy(ctrl[k])
             else:
                 reg = cfg.lambda_normal * self.surface.normal_consistency(v) + cfg.lambda_laplacian * self.surface.laplacian_loss(v) + cfg.lambda_edge * self.surface.edge_loss(v)
             total = total + w * (cd + reg)
