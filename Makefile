@@ -38,9 +38,13 @@ demo: setup ccx
 	$(BIN)/snaptune export demo-out/template.vtu --format stl --out demo-out/surfaces
 	$(BIN)/snaptune export demo-out/template.vtu --format usd --out demo-out/template.usda
 	$(BIN)/snaptune render demo-out/template.vtu --out demo-out/template.png --title "standard tricuspid template"
+	$(BIN)/snaptune phantom --out demo-out/phantom --n 1 --seed 2026
+	$(BIN)/snaptune mesh demo-out/phantom/case_0000/image.nii.gz --out demo-out/mesh
+	$(BIN)/snaptune render demo-out/mesh/mesh.vtu --out demo-out/mesh/mesh.png --title "snap mesh of the demo phantom"
 	@if command -v ccx >/dev/null 2>&1; then \
 	  $(BIN)/snaptune simulate demo-out/template.vtu --out demo-out/calculix; \
-	else echo "ccx not installed: skipping the CalculiX valve-opening run (make ccx)"; fi
+	  $(BIN)/snaptune simulate demo-out/mesh/mesh.vtu --out demo-out/mesh/calculix; \
+	else echo "ccx not installed: skipping the CalculiX valve-opening runs (make ccx)"; fi
 	@echo "demo results are in demo-out/"
 
 bench: setup ccx

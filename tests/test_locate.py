@@ -40,9 +40,9 @@ def test_overview_covers_the_scan_and_keeps_world_positions():
     assert ov.spacing == (4.0, 4.0, 4.0) and np.allclose(ov.direction, np.eye(3))
     extent = ov.voxel_size_xyz() * 4.0
     scan = np.abs(np.asarray(grid.direction) @ (grid.voxel_size_xyz() * np.asarray(grid.spacing)))
-    assert np.all(extent >= scan - 1e-6) and np.all(extent < scan + 4.0 + 1e-6)
+    assert np.all(extent >= np.maximum(scan + 32.0 - 1e-6, 256.0 - 1e-6)) and np.all(extent < np.maximum(scan + 36.0, 256.0) + 1e-6)
     # the ball's centre of mass is where it was, in world mm
-    w = (hu - hu.min()).numpy()
+    w = (hu + 100.0).clamp_min(0.0).numpy()  # the ball above the -100 HU background (air margin: 0)
     pts = ov.voxel_to_world(identity_grid(ov.shape, torch.float64)).numpy()
     com = (pts * w[..., None]).reshape(-1, 3).sum(0) / w.sum()
     assert np.linalg.norm(com - centre) < 1.0

@@ -32,7 +32,7 @@ from ..training import load_checkpoint
 from .config import LocatorConfig
 from .overview import overview, window
 
-MIN_CONFIDENCE = 0.2
+MIN_CONFIDENCE = 0.3
 MIN_BLOOD_HU = 100.0
 PEAK_RADIUS = 3  # overview voxels (12 mm at 4 mm)
 

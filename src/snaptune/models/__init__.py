@@ -49,6 +49,9 @@ def ship_model(run_dir: str | Path, dest: str | Path, title: str, command: str, 
     state = load_checkpoint(checkpoint_file(run_dir), "run checkpoint")
     slim = {k: state[k] for k in ("model", "config", "step") if k in state}
     slim["kind"] = state.get("kind", "snap")
+    if slim.get("config", {}).get("init"):  # keep no path of the training machine: run folder / file only
+        init = Path(slim["config"]["init"])
+        slim["config"] = {**slim["config"], "init": f"{init.parent.name}/{init.name}"}
     save_checkpoint(dest / "model.pt", slim)
     config = json.loads((run_dir / "config.json").read_text()) if (run_dir / "config.json").is_file() else {}
     stats = _run_stats(run_dir)
@@ -60,7 +63,7 @@ def ship_model(run_dir: str | Path, dest: str | Path, title: str, command: str, 
         f"- software: {json.dumps(config.get('versions', {}))}", "",
         "## Validation", "",
         *[f"- {k}: {v}" for k, v in metrics.items()], "",
-        "## Config", "", "```json", json.dumps(state.get("config", {}), indent=2), "```", "",
+        "## Config", "", "```json", json.dumps(slim.get("config", {}), indent=2), "```", "",
     ]
     write_text_atomic(dest / "MODEL_CARD.md", "\n".join(lines))
     return dest
