@@ -1,6 +1,6 @@
 """Publish a training run as a shipped model: src/snaptune/models/NAME/{model.pt, MODEL_CARD.md}.
 
-Usage: python scripts/ship_model.py RUN_DIR NAME --title T --command C --data D [--metric "k=v" ...]
+Usage: python scripts/ship_model.py RUN_DIR|CHECKPOINT NAME --title T --command C --data D [--metric "k=v" ...]
 model.pt keeps the weights and the config only (no optimiser state); the card records the
 data, the command, the run length and time (from log.csv) and the metrics given.
 """

@@ -58,3 +58,21 @@ def test_mesh_command_works_with_the_defaults(unseen, tmp_path):
     assert r.exit_code == 0, r.stderr
     assert "[locator]" in r.stdout
     assert (tmp_path / "mesh.inp").is_file() and (tmp_path / "summary.json").is_file()
+
+
+@pytest.mark.ccx
+def test_a_snapped_mesh_runs_in_calculix_unchanged(unseen, tmp_path):
+    """Default `snaptune mesh` output -> the valve-opening model in ccx: converges, rings fixed, leaflets move."""
+    from snaptune.io.vtu import read_vtu
+    from snaptune.pipeline import mesh_ct
+    from snaptune.simulate.calculix import run_valve_opening
+
+    mesh_ct(unseen[1].image, tmp_path / "mesh")
+    mesh = read_vtu(tmp_path / "mesh" / "mesh.vtu")
+    result = run_valve_opening(mesh, tmp_path / "ccx", pressure_mmhg=10.0, nlgeom=True)
+    assert "*ERROR" not in result.log and "convergence" in result.log
+    u = result.displacement
+    assert np.all(u[mesh.node_sets["aorta_distal_ring"]] == 0.0) and np.all(u[mesh.node_sets["lv_base_ring"]] == 0.0)
+    for k in (1, 2, 3):
+        leaflet = np.unique(mesh.blocks[0].nodes[mesh.component == k])
+        assert np.linalg.norm(u[leaflet], axis=1).max() > 1e-2  # mm

@@ -44,9 +44,11 @@ def _run_stats(run_dir: Path) -> dict:
 
 
 def ship_model(run_dir: str | Path, dest: str | Path, title: str, command: str, data: str, metrics: dict) -> Path:
-    """Publish ``run_dir``'s best checkpoint as ``dest/model.pt`` + ``dest/MODEL_CARD.md``."""
+    """Publish a run's checkpoint (``run_dir``: its folder — best.pt — or one checkpoint file in it)
+    as ``dest/model.pt`` + ``dest/MODEL_CARD.md``."""
     run_dir, dest = Path(run_dir), Path(dest)
     state = load_checkpoint(checkpoint_file(run_dir), "run checkpoint")
+    run_dir = run_dir.parent if run_dir.is_file() else run_dir
     slim = {k: state[k] for k in ("model", "config", "step") if k in state}
     slim["kind"] = state.get("kind", "snap")
     if slim.get("config", {}).get("init"):  # keep no path of the training machine: run folder / file only

@@ -64,7 +64,7 @@ def section_segments(points: np.ndarray, triangles: np.ndarray, centre_mm, plane
     for i, j in ((0, 1), (1, 2), (2, 0)):
         a, b = cut[:, i], cut[:, j]
         crosses = np.sign(d[a]) != np.sign(d[b])
-        t = d[a] / (d[a] - d[b])
+        t = np.where(crosses, d[a] / np.where(crosses, d[a] - d[b], 1.0), 0.0)
         p = rel[a] + t[:, None] * (rel[b] - rel[a])
         ends.append((crosses, p))
     # exactly two of the three edges cross: take them in order
