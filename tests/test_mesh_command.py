@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import torch
 import pytest
 import SimpleITK as sitk
 from typer.testing import CliRunner
@@ -103,6 +104,9 @@ def test_cli_errors(setup, tmp_path):
     assert r.exit_code == 2 and "does not exist" in r.stderr
     r = runner.invoke(app, ["mesh", str(case.image), "--out", str(tmp_path / "o"), "--center", *map(str, centre), "--model", str(tmp_path)])
     assert r.exit_code == 2 and "no snap model" in r.stderr
+    if not torch.cuda.is_available():
+        r = runner.invoke(app, ["mesh", str(case.image), "--out", str(tmp_path / "o"), "--device", "cuda"])
+        assert r.exit_code == 2 and "CUDA is not available" in r.stderr
     flat = tmp_path / "flat.nii.gz"
     write_image(np.zeros_like(image), grid, flat)
     r = runner.invoke(app, ["mesh", str(flat), "--out", str(tmp_path / "o"), "--center", "0", "0", "0"])

@@ -30,6 +30,7 @@ from .io.image import read_image
 from .io.inp import write_inp
 from .io.vtu import write_vtu
 from .report.overlay import overlay_row, write_overlay
+from .training import resolve_device
 
 
 class InputError(ValueError):
@@ -74,6 +75,7 @@ def mesh_ct(
 
     if method != "snap":
         raise ValueError(f"unknown method {method!r}; available: snap")
+    device = str(resolve_device(device))
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
     t = time.perf_counter()

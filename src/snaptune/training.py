@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-from .io.atomic import atomic_paths
+from .io.atomic import atomic_paths, write_text_atomic
 
 
 def save_checkpoint(path: str | Path, state: dict) -> None:
@@ -48,8 +48,6 @@ class RunLog:
         self.fields = fields
         path = run_dir / "log.csv"
         if resume_step is None:
-            from .io.atomic import write_text_atomic
-
             write_text_atomic(path, ",".join(fields) + "\n")
         self._file = open(path, "a", newline="")
         self._csv = csv.writer(self._file)
