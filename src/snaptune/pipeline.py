@@ -9,7 +9,8 @@
     out_dir/overlay.png              the base surfaces cut on axial/coronal/sagittal CT slices (QC)
 
 Stages so far: load, locate (automatic region of interest, unless a centre is given),
-preprocess (input checks, model loading), snap, export. Later stages (tune, attach) slot in
+preprocess (model loading, crop resampling and normalisation), snap (network and
+integration of the deformation), export. Later stages (tune, attach) slot in
 after snap.
 """
 
@@ -71,7 +72,7 @@ def mesh_ct(
     ``centre_mm``: crop centre (world mm, LPS) instead of the automatic region of interest.
     """
     from .locate import load_locator, locate_root
-    from .snap.inference import load_model, predict
+    from .snap.inference import load_model, prepare_input, snap
 
     if method != "snap":
         raise ValueError(f"unknown method {method!r}; available: snap")
@@ -92,9 +93,10 @@ def mesh_ct(
         roi = {"source": "user", "centre_mm": centre.tolist()}
     t = time.perf_counter()
     net = load_model(model, device)
+    x, crop = prepare_input(net, image, grid, centre)
     timings["preprocess"] = time.perf_counter() - t
     t = time.perf_counter()
-    mesh, crop = predict(net, image, grid, centre)
+    mesh = snap(net, x, crop)
     timings["snap"] = time.perf_counter() - t
     t = time.perf_counter()
     out_dir = Path(out_dir)

@@ -40,13 +40,23 @@ def load_model(path: str | Path | None = None, device: str = "cpu", mode: str = 
     return model.to_device(device).eval()
 
 
-def predict(model: SnapModel, image: np.ndarray, grid: ImageGrid, centre_mm) -> tuple[Mesh, ImageGrid]:
-    """Deformed template (world mm) for a HU image on ``grid``, crop centred at ``centre_mm``."""
+def prepare_input(model: SnapModel, image: np.ndarray, grid: ImageGrid, centre_mm) -> tuple[torch.Tensor, ImageGrid]:
+    """(network input (1, 1, n, n, n) on the model's device, 128³ reference crop) for a crop at ``centre_mm``."""
     cfg = model.cfg
     size = cfg.input_size
     crop_in = ImageGrid.centred(centre_mm, (size,) * 3, (cfg.crop_mm / size,) * 3)
     ref = ImageGrid.centred(centre_mm, (REFERENCE_SIZE,) * 3, (cfg.crop_mm / REFERENCE_SIZE,) * 3)
-    x = normalise(resample(image, grid, crop_in))[None, None].to(model.device)
+    return normalise(resample(image, grid, crop_in))[None, None].to(model.device), ref
+
+
+def snap(model: SnapModel, x: torch.Tensor, ref: ImageGrid) -> Mesh:
+    """The deformed template (world mm) for a prepared input (:func:`prepare_input`)."""
     with torch.no_grad():
         vertices = model(x, ref)[0][0]
-    return model.template.copy(points=vertices.double().cpu().numpy()), ref
+    return model.template.copy(points=vertices.double().cpu().numpy())
+
+
+def predict(model: SnapModel, image: np.ndarray, grid: ImageGrid, centre_mm) -> tuple[Mesh, ImageGrid]:
+    """Deformed template (world mm) for a HU image on ``grid``, crop centred at ``centre_mm``."""
+    x, ref = prepare_input(model, image, grid, centre_mm)
+    return snap(model, x, ref), ref
