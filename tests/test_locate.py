@@ -120,3 +120,13 @@ def test_noise_is_not_a_heart():
     water = np.full(grid.shape, 0.0, np.float32) + rng.normal(0.0, 20.0, grid.shape).astype(np.float32)
     with pytest.raises(NoHeartError):
         locate_root(water, grid)
+
+
+def test_hu_remap_is_monotone_and_keeps_tissue_order():
+    from snaptune.locate.train import remap_hu
+
+    hu = torch.linspace(-1100.0, 2000.0, 3101)
+    for seed in range(5):
+        out = remap_hu(hu, np.random.default_rng(seed), 80.0)
+        assert torch.all(out[1:] >= out[:-1] - 1e-3)  # monotone: air < fat < tissue < blood < bone stays
+        assert float((out - hu)[(hu > -1000) & (hu < 1200)].abs().max()) < 80.0 + 0.15 * 1200 + 1.0
