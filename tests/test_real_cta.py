@@ -20,10 +20,13 @@ VALVE_MM = np.array([0.0, -192.0, 662.0])  # hand-read, world mm (LPS)
 pytestmark = pytest.mark.skipif(not REAL.is_file(), reason="the real CTA fixture (../shared/data/real) is not beside this checkout")
 
 
-def test_real_cta_reads_in_scanner_mm_and_meshes_without_inverted_cells(tmp_path):
+def test_real_cta_is_found_and_meshed_without_inverted_cells(tmp_path):
+    """`snaptune mesh` as a user runs it: shipped weights, automatic region of interest."""
     image, grid = read_image(REAL)
     assert image.shape == (164, 126, 120) and grid.spacing == pytest.approx((1.5, 1.5, 1.5))
-    summary = mesh_ct(REAL, tmp_path, centre_mm=VALVE_MM)
+    summary = mesh_ct(REAL, tmp_path)
+    assert summary["roi"]["source"] == "locator" and summary["roi"]["confidence"] >= 0.3
+    assert np.linalg.norm(np.array(summary["crop_centre_mm"]) - VALVE_MM) < 25.0
     assert summary["quality"]["all"]["inverted"] == 0
     pts = read_vtu(tmp_path / "mesh.vtu").points
     lo = grid.voxel_to_world(torch.zeros(3, dtype=torch.float64)).numpy()
