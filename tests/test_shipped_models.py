@@ -27,7 +27,7 @@ def test_every_shipped_model_is_there_small_and_has_a_card():
     total = 0
     for name in SHIPPED:
         folder = shipped_model(name)
-        card = (folder / "MODEL_CARD.md").read_text()
+        card = (folder / "MODEL_CARD.md").read_text(encoding="utf-8")
         assert "command" in card and "data" in card and "Validation" in card
         total += (folder / "model.pt").stat().st_size
     assert total <= 30 * 2**20

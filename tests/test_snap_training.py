@@ -119,7 +119,7 @@ def test_two_process_ddp_training_with_torchrun(data, tmp_path):
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2", "-m", "snaptune",
            "train", str(cfg), "--data", str(data), "--out", str(tmp_path / "run")]
     env = {**__import__("os").environ, "OMP_NUM_THREADS": "1"}
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    done = subprocess.run(cmd, capture_output=True, text=True, encoding="utf-8", errors="replace", timeout=600, env=env)
     assert done.returncode == 0, done.stderr[-2000:]
     rows = (tmp_path / "run" / "log.csv").read_text().splitlines()[1:]
     assert len(rows) == 3

@@ -47,5 +47,5 @@ def atomic_paths(*targets: str | Path) -> Iterator[list[Path]]:
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically and return the path."""
     with atomic_paths(path) as (tmp,):
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
     return Path(path)
