@@ -39,3 +39,13 @@ def mixed_mesh() -> Mesh:
         node_sets={"bottom": [0, 1, 2, 3]},
         surfaces={"top": [[1, 2]]},
     )
+
+
+def fast_phantoms(folder, n: int, seed: int, **overrides):
+    """``n`` quick phantoms (1.0 mm in-plane, 1.4–1.5 mm slices, 170 mm field of view, coarse GT
+    mesh, no calcium) in ``folder`` — the small datasets of the snap, locate and mesh tests."""
+    from snaptune.phantom import PhantomConfig, generate
+
+    settings = dict(inplane_spacing=(1.0, 1.0), slice_spacing=(1.4, 1.5), fov=(170.0, 171.0), resolution="coarse", calcium="none")
+    generate(folder, n, seed, PhantomConfig(**{**settings, **overrides}), progress=False)
+    return folder

@@ -12,17 +12,14 @@ from snaptune.locate.config import LocatorConfig
 from snaptune.locate.locator import LocatorNet, peak_centre
 from snaptune.locate.overview import overview, overview_grid
 from snaptune.locate.train import draw_patch, heatmap_loss, prepare, train_locator
-from snaptune.phantom import PhantomConfig, generate
+from conftest import fast_phantoms
 
 TINY = dict(base_width=4, levels=3, patch=32, batch=2, steps=16, val_every=8, checkpoint_every=4, lr=3e-3)
 
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
-    out = tmp_path_factory.mktemp("locdata")
-    fast = dict(inplane_spacing=(1.0, 1.0), slice_spacing=(1.4, 1.5), fov=(170.0, 171.0), resolution="coarse")
-    generate(out, 2, 31, PhantomConfig(calcium="none", **fast), progress=False)
-    return out
+    return fast_phantoms(tmp_path_factory.mktemp("locdata"), 2, 31)
 
 
 def _ball_image():

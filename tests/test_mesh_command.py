@@ -12,7 +12,7 @@ from snaptune.cli import app
 from snaptune.io.dataset import read_case
 from snaptune.io.image import read_image, write_image
 from snaptune.io.vtu import read_vtu
-from snaptune.phantom import PhantomConfig, generate
+from conftest import fast_phantoms
 from snaptune.pipeline import InputError, check_ct, mesh_ct
 from snaptune.snap.config import TrainConfig
 from snaptune.snap.train import train
@@ -23,8 +23,7 @@ TINY = dict(input_size=32, base_width=4, levels=3, deep_supervision=1, template_
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     root = tmp_path_factory.mktemp("meshcmd")
-    fast = dict(inplane_spacing=(1.0, 1.0), slice_spacing=(1.4, 1.5), fov=(170.0, 171.0), resolution="coarse")
-    generate(root / "data", 2, 9, PhantomConfig(calcium="none", **fast), progress=False)
+    fast_phantoms(root / "data", 2, 9)
     train(TrainConfig(epochs=2, **TINY), root / "data", root / "run", progress=False)
     case = read_case(root / "data" / "case_0000")
     pts = np.concatenate(list(case.labels.values()))

@@ -10,16 +10,14 @@ from snaptune.io.dataset import read_case, root_centre
 from snaptune.io.image import read_image
 from snaptune.locate import load_locator
 from snaptune.models import SHIPPED, shipped_model
-from snaptune.phantom import PhantomConfig, generate
+from conftest import fast_phantoms
 from snaptune.snap.inference import load_model, predict
 
 
 @pytest.fixture(scope="module")
 def unseen(tmp_path_factory):
     """Two standard phantoms from a seed no shipped model was trained on."""
-    out = tmp_path_factory.mktemp("unseen")
-    fast = dict(inplane_spacing=(1.0, 1.0), slice_spacing=(1.4, 1.5), fov=(175.0, 176.0))
-    generate(out, 2, 424242, PhantomConfig(calcium="none", **fast), progress=False)
+    out = fast_phantoms(tmp_path_factory.mktemp("unseen"), 2, 424242, fov=(175.0, 176.0), resolution="standard")
     return [read_case(p) for p in sorted(out.iterdir()) if p.is_dir()]
 
 

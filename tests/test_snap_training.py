@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from snaptune.geometry.grid import ImageGrid
-from snaptune.phantom import PhantomConfig, generate
+from conftest import fast_phantoms
 from snaptune.snap.config import TrainConfig
 from snaptune.snap.network import SnapUNet
 from snaptune.snap.preprocess import normalise, resample
@@ -17,10 +17,7 @@ TINY = dict(input_size=32, base_width=4, levels=3, deep_supervision=1, lr=3e-3, 
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory):
-    out = tmp_path_factory.mktemp("snapdata")
-    fast = dict(inplane_spacing=(1.0, 1.0), slice_spacing=(1.4, 1.5), fov=(170.0, 171.0), resolution="coarse")
-    generate(out, 2, 5, PhantomConfig(calcium="none", **fast), progress=False)
-    return out
+    return fast_phantoms(tmp_path_factory.mktemp("snapdata"), 2, 5)
 
 
 def test_resample_is_exact_on_the_same_grid_and_follows_world_mm():
@@ -102,11 +99,13 @@ def test_smooth_and_surface_modes_train_and_fine_tune_from_vol(data, tmp_path, m
         train(cfg.model_copy(update={"init": str(tmp_path / "missing.pt")}), data, tmp_path / "x", progress=False)
 
 
-def test_cuda_request_without_cuda_is_a_clear_error(data, tmp_path):
-    if torch.cuda.is_available():
-        pytest.skip("this machine has CUDA; the error path is for CPU-only machines")
-    with pytest.raises(ValueError, match="CUDA is not available"):
-        train(TrainConfig(epochs=1, **TINY), data, tmp_path, device="cuda", progress=False)
+def test_device_cuda_trains_on_a_gpu_or_is_a_clear_error(data, tmp_path):
+    if torch.cuda.is_available():  # a GPU machine: one step on it, the checkpoint loads on CPU
+        assert train(TrainConfig(epochs=1, **TINY), data, tmp_path, device="cuda", progress=False)["step"] == 1
+        assert torch.load(tmp_path / "last.pt", map_location="cpu", weights_only=False)["step"] == 1
+    else:
+        with pytest.raises(ValueError, match="CUDA is not available"):
+            train(TrainConfig(epochs=1, **TINY), data, tmp_path, device="cuda", progress=False)
 
 
 def test_two_process_ddp_training_with_torchrun(data, tmp_path):
