@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from ..geometry.diffeo import identity_grid
 from ..geometry.grid import ImageGrid
 from ..models import checkpoint_file, shipped_model
-from ..snap.network import ResidualBlock
+from ..snap.network import ResidualUNet
 from ..snap.preprocess import sample_world
 from ..training import load_checkpoint
 from .config import LocatorConfig
@@ -41,7 +41,7 @@ class NoHeartError(ValueError):
     """The scan shows no plausible heart / aortic root (and why)."""
 
 
-class LocatorNet(nn.Module):
+class LocatorNet(ResidualUNet):
     """Residual U-Net: (B, 1, D, H, W) overview -> (B, D, H, W) root-centre logits.
 
     The stem has stride 2 (features from twice the overview spacing, 8 mm); the logits are
@@ -49,13 +49,9 @@ class LocatorNet(nn.Module):
     """
 
     def __init__(self, cfg: LocatorConfig):
-        super().__init__()
-        self.cfg = cfg
         widths = [cfg.base_width * 2**i for i in range(cfg.levels)]
-        self.stem = ResidualBlock(1, widths[0], stride=2)
-        self.down = nn.ModuleList(ResidualBlock(widths[i - 1], widths[i], stride=2) for i in range(1, cfg.levels))
-        self.up = nn.ModuleList(nn.ConvTranspose3d(widths[i], widths[i - 1], 2, stride=2) for i in range(cfg.levels - 1, 0, -1))
-        self.dec = nn.ModuleList(ResidualBlock(2 * widths[i - 1], widths[i - 1]) for i in range(cfg.levels - 1, 0, -1))
+        super().__init__(widths, stem_stride=2)
+        self.cfg = cfg
         self.head = nn.Conv3d(widths[0], 1, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -63,13 +59,7 @@ class LocatorNet(nn.Module):
         size = x.shape[2:]
         m = 2**self.cfg.levels
         pad = [p for n in reversed(size) for p in (0, (-n) % m)]
-        skips = [self.stem(F.pad(x, pad))]
-        for block in self.down:
-            skips.append(block(skips[-1]))
-        y = skips.pop()
-        for up, block in zip(self.up, self.dec):
-            y = block(torch.cat([up(y), skips.pop()], dim=1))
-        logits = F.interpolate(self.head(y), scale_factor=2, mode="trilinear", align_corners=False)[:, 0]
+        logits = F.interpolate(self.head(self.decode(F.pad(x, pad))[0]), scale_factor=2, mode="trilinear", align_corners=False)[:, 0]
         return logits[:, : size[0], : size[1], : size[2]]
 
 

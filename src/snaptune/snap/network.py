@@ -40,16 +40,37 @@ class ResidualBlock(nn.Module):
         return F.leaky_relu(y + self.skip(x), 0.01)
 
 
-class SnapUNet(nn.Module):
-    """U-Net predicting control-point values (B, 3, *control_shape) in crop voxels."""
+class ResidualUNet(nn.Module):
+    """Residual encoder/decoder with skips; :meth:`decode` returns the decoder features, finest first.
 
-    def __init__(self, base: int = 16, levels: int = 5, dropout: float = 0.1, deep_supervision: int = 2, max_width: int = 320):
+    Shared by the snap network and the locator (:mod:`snaptune.locate.locator`)."""
+
+    def __init__(self, widths: list[int], dropout: float = 0.0, stem_stride: int = 1):
         super().__init__()
-        widths = [min(base * 2**i, max_width) for i in range(levels)]
-        self.stem = ResidualBlock(1, widths[0])
+        levels = len(widths)
+        self.stem = ResidualBlock(1, widths[0], stride=stem_stride)
         self.down = nn.ModuleList(ResidualBlock(widths[i - 1], widths[i], stride=2, dropout=dropout) for i in range(1, levels))
         self.up = nn.ModuleList(nn.ConvTranspose3d(widths[i], widths[i - 1], 2, stride=2) for i in range(levels - 1, 0, -1))
         self.dec = nn.ModuleList(ResidualBlock(2 * widths[i - 1], widths[i - 1]) for i in range(levels - 1, 0, -1))
+
+    def decode(self, image: torch.Tensor) -> list[torch.Tensor]:
+        skips = [self.stem(image)]
+        for block in self.down:
+            skips.append(block(skips[-1]))
+        x = skips.pop()
+        decoded = []
+        for up, block in zip(self.up, self.dec):
+            x = block(torch.cat([up(x), skips.pop()], dim=1))
+            decoded.append(x)
+        return decoded[::-1]
+
+
+class SnapUNet(ResidualUNet):
+    """U-Net predicting control-point values (B, 3, *control_shape) in crop voxels."""
+
+    def __init__(self, base: int = 16, levels: int = 5, dropout: float = 0.1, deep_supervision: int = 2, max_width: int = 320):
+        widths = [min(base * 2**i, max_width) for i in range(levels)]
+        super().__init__(widths, dropout)
         self.n_heads = min(1 + deep_supervision, levels - 1)
         self.heads = nn.ModuleList(nn.Conv3d(widths[i], 3, 1) for i in range(self.n_heads))
         for head in self.heads:
@@ -59,16 +80,7 @@ class SnapUNet(nn.Module):
 
     def forward(self, image: torch.Tensor, control_shape: tuple[int, int, int], spacing: int, crop_size: int) -> list[torch.Tensor]:
         """Control values from the finest head first, then the deep-supervision heads."""
-        skips = [self.stem(image)]
-        for block in self.down:
-            skips.append(block(skips[-1]))
-        x = skips.pop()
-        decoded = []
-        for up, block in zip(self.up, self.dec):
-            x = up(x)
-            x = block(torch.cat([x, skips.pop()], dim=1))
-            decoded.append(x)
-        decoded = decoded[::-1]  # finest first
+        decoded = self.decode(image)
         points = control_points_normalised(control_shape, spacing, crop_size, image.device, image.dtype)
         outs = []
         for k in range(self.n_heads):
