@@ -5,6 +5,7 @@ import pytest
 import torch
 from scipy.ndimage import gaussian_filter
 
+from snaptune.geometry.affine import affine_from_params, apply_affine
 from snaptune.geometry.bspline import bspline_weights, evaluate, upsample
 from snaptune.geometry.diffeo import compose, identity_grid, integrate_points, jacobian_determinant, sample, scaling_and_squaring
 from snaptune.geometry.grid import ControlGrid, ImageGrid
@@ -101,3 +102,25 @@ def test_gradcheck_float64():
     pts = (torch.rand(6, 3, dtype=torch.float64) * 6 + 1).requires_grad_(True)
     assert torch.autograd.gradcheck(lambda c, p: integrate_points(c, 3, p, steps=2), (ctrl, pts))
     assert torch.autograd.gradcheck(lambda c: scaling_and_squaring(upsample(c, 3, (10, 9, 8)), steps=3), (ctrl,))
+
+
+def test_affine_map_identity_rotation_about_the_centre_and_batches():
+    pts = torch.randn(100, 3, dtype=torch.float64) * 20
+    centre = torch.tensor([3.0, -4.0, 10.0], dtype=torch.float64)
+    matrix, shift = affine_from_params(torch.zeros(12, dtype=torch.float64), 0.1, 2.0)
+    assert torch.allclose(apply_affine(pts, matrix, shift, centre), pts, rtol=0, atol=1e-12)
+    # a rotation about c plus t: distances to c kept, c goes to c + t, same as numpy
+    rot = torch.as_tensor(np.linalg.qr(np.random.default_rng(1).normal(size=(3, 3)))[0])
+    rot = rot * torch.sign(torch.linalg.det(rot))
+    params = torch.cat([(rot - torch.eye(3, dtype=torch.float64)).flatten() / 0.1, torch.tensor([1.0, 2.0, -3.0], dtype=torch.float64)])
+    matrix, shift = affine_from_params(params, 0.1, 2.0)
+    assert torch.allclose(shift, torch.tensor([2.0, 4.0, -6.0], dtype=torch.float64))
+    out = apply_affine(pts, matrix, shift, centre)
+    assert torch.allclose((out - centre - shift).norm(dim=1), (pts - centre).norm(dim=1))
+    assert torch.allclose(apply_affine(centre[None], matrix, shift, centre)[0], centre + shift)
+    expected = (pts.numpy() - centre.numpy()) @ rot.numpy().T + centre.numpy() + shift.numpy()
+    assert np.allclose(out.numpy(), expected)
+    batched = apply_affine(torch.stack([pts, pts]), torch.stack([matrix, torch.eye(3, dtype=torch.float64)]), torch.stack([shift, torch.zeros(3, dtype=torch.float64)]), centre)
+    assert torch.allclose(batched[0], out) and torch.allclose(batched[1], pts)
+    with pytest.raises(ValueError, match="12 values"):
+        affine_from_params(torch.zeros(9), 0.1, 2.0)

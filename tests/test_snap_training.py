@@ -7,9 +7,10 @@ import torch
 from snaptune.geometry.grid import ImageGrid
 from conftest import fast_phantoms
 from snaptune.snap.config import TrainConfig
+from snaptune.snap.model import SnapModel
 from snaptune.snap.network import SnapUNet
 from snaptune.snap.preprocess import normalise, resample
-from snaptune.snap.train import train
+from snaptune.snap.train import init_weights, train
 
 TINY = dict(input_size=32, base_width=4, levels=3, deep_supervision=1, lr=3e-3, template_resolution="coarse",
             checkpoint_every=3, val_fraction=0.5, dropout=0.1)
@@ -30,14 +31,34 @@ def test_resample_is_exact_on_the_same_grid_and_follows_world_mm():
     assert normalise(torch.tensor([-1000.0, -158.0, 353.0, 864.0, 3000.0])).tolist() == pytest.approx([0, 0, 0.5, 1, 1])
 
 
-def test_untrained_network_predicts_identity():
-    net = SnapUNet(base=4, levels=3)
-    outs = net(torch.rand(1, 1, 32, 32, 32), (46, 46, 46), 3, 128)
+@pytest.mark.parametrize("affine", [False, True])
+def test_untrained_network_predicts_identity(affine):
+    net = SnapUNet(base=4, levels=3, affine=affine)
+    outs, params = net(torch.rand(1, 1, 32, 32, 32), (46, 46, 46), 3, 128)
     assert all(o.shape == (1, 3, 46, 46, 46) and torch.all(o == 0) for o in outs)
+    assert (params is None) if not affine else (params.shape == (1, 12) and torch.all(params == 0))
+    # so the untrained model returns the template exactly where it is placed in the crop
+    model = SnapModel(TrainConfig(affine=affine, **TINY))
+    crop = model.reference_crop([5.0, -10.0, 40.0])
+    vertices = model(torch.rand(1, 1, 32, 32, 32), crop)[0][0]
+    placed = crop.voxel_to_world(model.initial_vertices(crop).double()).float()
+    assert torch.allclose(vertices, placed, atol=1e-4)
 
 
-def test_training_lowers_the_loss(data, tmp_path):
-    cfg = TrainConfig(epochs=12, lr_schedule="constant", intensity_aug=False, jitter_mm=0.0, rotation_deg=0.0, scale=0.0, **TINY)
+def test_affine_head_moves_the_mesh_rigidly_when_set_to_a_translation():
+    model = SnapModel(TrainConfig(affine=True, **TINY))
+    with torch.no_grad():
+        model.net.affine.bias[9:] = torch.tensor([1.0, -0.5, 2.0])  # (x, y, z) in units of 2 reference voxels
+    crop = model.reference_crop([0.0, 0.0, 0.0])
+    vertices = model(torch.rand(1, 1, 32, 32, 32), crop)[0][0]
+    placed = crop.voxel_to_world(model.initial_vertices(crop).double()).float()
+    step = model.cfg.crop_mm / 128 * 2.0
+    assert torch.allclose(vertices - placed, torch.tensor([1.0, -0.5, 2.0]) * step, atol=1e-4)
+
+
+@pytest.mark.parametrize("affine", [False, True])
+def test_training_lowers_the_loss(data, tmp_path, affine):
+    cfg = TrainConfig(epochs=12, lr_schedule="constant", intensity_aug=False, jitter_mm=0.0, rotation_deg=0.0, scale=0.0, affine=affine, **TINY)
     train(cfg, data, tmp_path, progress=False)
     rows = (tmp_path / "log.csv").read_text().splitlines()[1:]
     chamfer = [float(r.split(",")[3]) for r in rows]
@@ -97,6 +118,22 @@ def test_smooth_and_surface_modes_train_and_fine_tune_from_vol(data, tmp_path, m
     assert any(float(v.abs().sum()) > 0 for k, v in init.items() if "heads" in k)
     with pytest.raises(FileNotFoundError, match="init checkpoint"):
         train(cfg.model_copy(update={"init": str(tmp_path / "missing.pt")}), data, tmp_path / "x", progress=False)
+
+
+def test_fine_tuning_adds_an_affine_head_to_a_model_trained_without_one(data, tmp_path):
+    train(TrainConfig(epochs=2, **TINY), data, tmp_path / "vol", progress=False)
+    init = str(tmp_path / "vol" / "last.pt")
+    cfg = TrainConfig(epochs=1, affine=True, init=init, **TINY)
+    model = SnapModel(cfg)
+    init_weights(model, torch.load(init, weights_only=False)["model"], init)
+    old = SnapModel(TrainConfig(epochs=1, **TINY))
+    old.load_state_dict(torch.load(init, weights_only=False)["model"])
+    model.eval(), old.eval()
+    x, crop = torch.rand(1, 1, 32, 32, 32), model.reference_crop([0.0, 0.0, 0.0])
+    assert torch.allclose(model(x, crop)[0][0], old(x, crop)[0][0], atol=1e-5)  # starts as the old model
+    assert train(cfg, data, tmp_path / "aff", progress=False)["step"] == 1
+    with pytest.raises(ValueError, match="does not fit this network"):
+        train(cfg.model_copy(update={"base_width": 6}), data, tmp_path / "wide", progress=False)
 
 
 def test_device_cuda_trains_on_a_gpu_or_is_a_clear_error(data, tmp_path):

@@ -1,5 +1,6 @@
 """Geometry kernel: pure, vectorised, differentiable functions (torch tensors in and out).
 
+affine      global affine maps about a centre (identity at zero parameters)
 grid        crop grids (world mm <-> crop voxels) and B-spline control grids
 bspline     cubic B-spline upsampling (separable) and evaluation at points
 diffeo      diffeomorphic integration: scaling and squaring, point-wise RK4
@@ -9,6 +10,7 @@ regularizers bending energy, surface normal / Laplacian / edge terms
 quality     Verdict element quality (scaled Jacobian, skew, dihedral angles)
 """
 
+from .affine import affine_from_params, apply_affine
 from .bspline import evaluate, upsample
 from .diffeo import compose, integrate_points, jacobian_determinant, sample, scaling_and_squaring
 from .distance import chamfer, hausdorff, multiclass_chamfer, nearest
@@ -22,6 +24,8 @@ __all__ = [
     "ImageGrid",
     "StrainEnergy",
     "SurfaceRegularizer",
+    "affine_from_params",
+    "apply_affine",
     "bending_energy",
     "chamfer",
     "compose",

@@ -20,6 +20,7 @@ class TrainConfig(StageConfig):
     levels: int = Field(5, ge=3, le=6)
     dropout: float = Field(0.1, ge=0.0, lt=1.0)
     deep_supervision: int = Field(2, ge=0, le=4, description="extra heads on coarser decoder levels")
+    affine: bool = Field(False, description="global affine head applied after the flow: x -> A (phi(x) - c) + c + t (true in the shipped configs)")
     lambda_strain: float = Field(1.0, ge=0.0, description="lambda_0: weight of the strain energy (vol)")
     lambda_thickness: float = Field(10.0, ge=0.0, description="lambda_1: anisotropy inside the strain energy")
     lambda_bending: float = Field(1.0, ge=0.0, description="weight of the bending energy (smooth)")

@@ -2,8 +2,12 @@ r"""The snap model h_theta: image crop -> control values -> deformed template (w
 
 The template M0 is placed in the crop with its sinus centre (0, 0, H/2) at the crop centre
 and its axes along the crop's axes. The network's control values v (crop voxels of the
-128³ reference crop) are integrated point-wise, phi = exp(v), and the vertices mapped back
-to world mm: V = crop.voxel_to_world(phi(crop.world_to_voxel(V0_world))).
+128³ reference crop) are integrated point-wise, phi = exp(v); with ``cfg.affine`` a global affine map
+from the bottleneck follows, T(x) = A (x - c) + c + t about the crop centre c (A = I + 0.1 P,
+t = 2 p_t voxels, P and p_t the head's outputs; identity at initialisation). The vertices are
+mapped back to world mm: V = crop.voxel_to_world(T(phi(crop.world_to_voxel(V0_world)))).
+The affine head carries the global part of the fit (position, size, tilt of the root), which
+a convolutional field learns slowly; the loss is unchanged, as it only sees the final vertices.
 
 Loss (method.md §5, §6): multi-class squared chamfer between the predicted base surfaces and
 the labels (mm²), plus lambda_0 Psi (vol), bending energy of v (smooth), or the surface terms
@@ -15,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from ..geometry.affine import affine_from_params, apply_affine
 from ..geometry.diffeo import integrate_points
 from ..geometry.distance import chamfer
 from ..geometry.grid import ControlGrid, ImageGrid
@@ -27,6 +32,8 @@ from .config import TrainConfig
 from .network import SnapUNet
 
 REFERENCE_SIZE = 128  # control grid defined on the 128³ crop
+AFFINE_LINEAR_SCALE = 0.1  # one unit of the affine head: 10 % of stretch / shear / rotation
+AFFINE_TRANSLATION_SCALE = 2.0  # one unit of the affine head: 2 reference voxels (2.5 mm for 160 mm)
 
 
 class SnapModel(torch.nn.Module):
@@ -35,7 +42,7 @@ class SnapModel(torch.nn.Module):
         self.cfg = cfg
         self.params = TemplateParams(resolution=cfg.template_resolution)
         self.template: Mesh = build_template(self.params)
-        self.net = SnapUNet(cfg.base_width, cfg.levels, cfg.dropout, cfg.deep_supervision)
+        self.net = SnapUNet(cfg.base_width, cfg.levels, cfg.dropout, cfg.deep_supervision, affine=cfg.affine)
         self.control = ControlGrid((REFERENCE_SIZE,) * 3, cfg.control_spacing)
         self.template_centre = np.array([0.0, 0.0, self.params.sinus_height / 2.0])
         self.classes = [c.name for c in self.template.components]
@@ -67,11 +74,14 @@ class SnapModel(torch.nn.Module):
 
         ``net``: the network to run instead of ``self.net`` (its DDP wrapper when training on several processes).
         """
-        ctrl = (net or self.net)(image, self.control.shape, self.control.spacing, REFERENCE_SIZE)
+        ctrl, params = (net or self.net)(image, self.control.shape, self.control.spacing, REFERENCE_SIZE)
         v0 = self.initial_vertices(crop)
         out = []
         for c in ctrl:
             vox = integrate_points(c, self.control.spacing, v0)
+            if params is not None:
+                matrix, shift = affine_from_params(params[0], AFFINE_LINEAR_SCALE, AFFINE_TRANSLATION_SCALE)
+                vox = apply_affine(vox, matrix, shift, torch.full((3,), (REFERENCE_SIZE - 1) / 2.0, device=vox.device))
             out.append(crop.voxel_to_world(vox.double()).float())
         return out, ctrl
 

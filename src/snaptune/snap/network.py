@@ -4,6 +4,7 @@ r"""Isensee-style residual 3-D U-Net whose outputs are sampled at the B-spline c
                                          │ skip                                            │
     control values ◄── sample ◄── head ◄─┴── [up (transposed conv) + concat + block] ◄─────┘
                          ▲         ▲ deep supervision: coarser decoder levels have heads too
+    affine parameters ◄── linear ◄── pool to 2³ ◄── bottleneck        (optional global head)
 
 Residual block: conv3³ → InstanceNorm → LeakyReLU → (dropout) → conv3³ → InstanceNorm, plus
 the (1×1×1-projected) input, → LeakyReLU. Every head is a 1×1×1 convolution to 3 channels
@@ -53,10 +54,16 @@ class ResidualUNet(nn.Module):
         self.up = nn.ModuleList(nn.ConvTranspose3d(widths[i], widths[i - 1], 2, stride=2) for i in range(levels - 1, 0, -1))
         self.dec = nn.ModuleList(ResidualBlock(2 * widths[i - 1], widths[i - 1]) for i in range(levels - 1, 0, -1))
 
-    def decode(self, image: torch.Tensor) -> list[torch.Tensor]:
+    def encode(self, image: torch.Tensor) -> list[torch.Tensor]:
+        """Encoder features, finest first; the last is the bottleneck."""
         skips = [self.stem(image)]
         for block in self.down:
             skips.append(block(skips[-1]))
+        return skips
+
+    def decode(self, image: torch.Tensor, skips: list[torch.Tensor] | None = None) -> list[torch.Tensor]:
+        """Decoder features, finest first (``skips``: :meth:`encode`'s output, if already computed)."""
+        skips = list(self.encode(image) if skips is None else skips)
         x = skips.pop()
         decoded = []
         for up, block in zip(self.up, self.dec):
@@ -66,9 +73,14 @@ class ResidualUNet(nn.Module):
 
 
 class SnapUNet(ResidualUNet):
-    """U-Net predicting control-point values (B, 3, *control_shape) in crop voxels."""
+    """U-Net predicting control-point values (B, 3, *control_shape) in crop voxels.
 
-    def __init__(self, base: int = 16, levels: int = 5, dropout: float = 0.1, deep_supervision: int = 2, max_width: int = 320):
+    ``affine=True`` adds a global head: the bottleneck, average-pooled to 2³ cells (so it still
+    knows where things are), flattened, through one zero-initialised linear layer to 12 affine
+    parameters (:func:`snaptune.geometry.affine.affine_from_params`).
+    """
+
+    def __init__(self, base: int = 16, levels: int = 5, dropout: float = 0.1, deep_supervision: int = 2, max_width: int = 320, affine: bool = False):
         widths = [min(base * 2**i, max_width) for i in range(levels)]
         super().__init__(widths, dropout)
         self.n_heads = min(1 + deep_supervision, levels - 1)
@@ -76,11 +88,16 @@ class SnapUNet(ResidualUNet):
         for head in self.heads:
             nn.init.zeros_(head.weight)
             nn.init.zeros_(head.bias)
+        self.affine = nn.Linear(8 * widths[-1], 12) if affine else None
+        if self.affine is not None:
+            nn.init.zeros_(self.affine.weight)
+            nn.init.zeros_(self.affine.bias)
         self.levels = levels
 
-    def forward(self, image: torch.Tensor, control_shape: tuple[int, int, int], spacing: int, crop_size: int) -> list[torch.Tensor]:
-        """Control values from the finest head first, then the deep-supervision heads."""
-        decoded = self.decode(image)
+    def forward(self, image: torch.Tensor, control_shape: tuple[int, int, int], spacing: int, crop_size: int) -> tuple[list[torch.Tensor], torch.Tensor | None]:
+        """(control values from the finest head first, then the deep-supervision heads; (B, 12) affine parameters or None)."""
+        skips = self.encode(image)
+        decoded = self.decode(image, skips)
         points = control_points_normalised(control_shape, spacing, crop_size, image.device, image.dtype)
         outs = []
         for k in range(self.n_heads):
@@ -88,7 +105,8 @@ class SnapUNet(ResidualUNet):
             grid = points[None].expand(image.shape[0], *points.shape)
             values = F.grid_sample(dense, grid, mode="bilinear", padding_mode="border", align_corners=True)
             outs.append(values)
-        return outs
+        affine = None if self.affine is None else self.affine(F.adaptive_avg_pool3d(skips[-1], 2).flatten(1))
+        return outs, affine
 
 
 def control_points_normalised(control_shape, spacing: int, crop_size: int, device=None, dtype=torch.float32) -> torch.Tensor:

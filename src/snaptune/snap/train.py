@@ -51,6 +51,18 @@ def validation_cd(model: SnapModel, cases: list[TrainingCase]) -> float:
     return float(np.mean(values))
 
 
+def init_weights(model: SnapModel, state: dict, source: str) -> None:
+    """Load ``state`` into ``model``; only a new affine head may be missing (it starts at the identity)."""
+    hint = "use one trained with the same base_width, levels and deep_supervision"
+    try:
+        missing, unexpected = model.load_state_dict(state, strict=False)
+    except RuntimeError as err:  # a tensor of another shape
+        raise ValueError(f"init checkpoint {source} does not fit this network ({str(err).splitlines()[-1].strip()}); {hint}") from None
+    missing = [k for k in missing if not k.startswith("net.affine.")]
+    if missing or unexpected:
+        raise ValueError(f"init checkpoint {source} does not fit this network (missing {missing[:3]}, unexpected {unexpected[:3]}); {hint}")
+
+
 def train(
     cfg: TrainConfig,
     data_dir: str | Path,
@@ -74,7 +86,7 @@ def train(
     train_cases, val_cases = [by_name[n] for n in train_names], [by_name[n] for n in val_names]
     model = SnapModel(cfg, dev)
     if cfg.init is not None:
-        model.load_state_dict(load_checkpoint(cfg.init, "init checkpoint")["model"])
+        init_weights(model, load_checkpoint(cfg.init, "init checkpoint")["model"], cfg.init)
     net = model.net
     if world > 1:
         net = torch.nn.parallel.DistributedDataParallel(model.net, device_ids=[dev.index] if dev.type == "cuda" else None)
