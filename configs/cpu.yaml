@@ -4,6 +4,7 @@ input_size: 64
 base_width: 8
 levels: 4
 deep_supervision: 2
+affine: true
 dropout: 0.1
 lr: 0.001
 epochs: 20

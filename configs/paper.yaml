@@ -4,6 +4,7 @@ input_size: 128
 base_width: 16
 levels: 5
 deep_supervision: 2
+affine: true
 dropout: 0.1
 lr: 0.0001
 lr_schedule: constant

@@ -3,7 +3,9 @@ r"""Global affine maps of point sets about a centre (any units; batched or not).
 x' = A (x - c) + c + t, with A = I + s_A * P (P the 3x3 part of the parameters) and
 t = s_t * p_t: a zero parameter vector is the identity, and the scales s_A, s_t set how far one
 unit of a (network) output moves the map, so that a zero-initialised head starts at the identity
-and learns in well-conditioned steps. det A > 0 keeps the orientation (no element inverts).
+and learns in well-conditioned steps. The map keeps orientation (no element inverts) while
+det A > 0, which holds whenever the spectral norm of s_A P is below 1 (then I + u s_A P is never
+singular for u in [0, 1]).
 """
 
 from __future__ import annotations
