@@ -24,6 +24,11 @@ from snaptune.models import shipped_model
 from snaptune.snap.inference import load_model, predict
 
 
+def model_from_arg(spec: str):
+    """A snap model from a run folder, a model.pt or ``shipped:NAME``."""
+    return load_model(shipped_model(spec[8:]) if spec.startswith("shipped:") else spec)
+
+
 def base_points(mesh):
     return {c.name: mesh.points[np.unique(c.base_faces)] for c in mesh.components}
 
@@ -35,7 +40,7 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=0)
     parser.add_argument("--roi", choices=["labels", "locator"], default="labels")
     args = parser.parse_args()
-    model = load_model(shipped_model(args.model[8:]) if args.model.startswith("shipped:") else args.model)
+    model = model_from_arg(args.model)
     locator = load_locator() if args.roi == "locator" else None
     rows = {"snap": [], "template": []}
     cases = list_cases(args.data)[: args.limit or None]

@@ -16,14 +16,13 @@ import argparse
 import numpy as np
 import torch
 
-from bench_snap import base_points
+from bench_snap import base_points, model_from_arg
 from snaptune.evaluate import surface_distances
 from snaptune.geometry.affine import affine_from_params, apply_affine
 from snaptune.geometry.distance import multiclass_chamfer
 from snaptune.io.dataset import list_cases, read_case, root_centre
 from snaptune.io.image import read_image
-from snaptune.models import shipped_model
-from snaptune.snap.inference import load_model, predict
+from snaptune.snap.inference import predict
 
 
 def refit(points: dict[str, np.ndarray], labels: dict[str, np.ndarray], linear: bool, steps: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -57,7 +56,7 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=8)
     parser.add_argument("--steps", type=int, default=150)
     args = parser.parse_args()
-    model = load_model(shipped_model(args.model[8:]) if args.model.startswith("shipped:") else args.model)
+    model = model_from_arg(args.model)
     per_class, rows, diag = {}, [], []
     for folder in list_cases(args.data)[: args.limit or None]:
         case = read_case(folder)
