@@ -76,12 +76,14 @@ class SnapModel(torch.nn.Module):
         """
         ctrl, params = (net or self.net)(image, self.control.shape, self.control.spacing, REFERENCE_SIZE)
         v0 = self.initial_vertices(crop)
+        if params is not None:  # one global map, shared by every head
+            matrix, shift = affine_from_params(params[0], AFFINE_LINEAR_SCALE, AFFINE_TRANSLATION_SCALE)
+            centre = torch.full((3,), (REFERENCE_SIZE - 1) / 2.0, device=v0.device)
         out = []
         for c in ctrl:
             vox = integrate_points(c, self.control.spacing, v0)
             if params is not None:
-                matrix, shift = affine_from_params(params[0], AFFINE_LINEAR_SCALE, AFFINE_TRANSLATION_SCALE)
-                vox = apply_affine(vox, matrix, shift, torch.full((3,), (REFERENCE_SIZE - 1) / 2.0, device=vox.device))
+                vox = apply_affine(vox, matrix, shift, centre)
             out.append(crop.voxel_to_world(vox.double()).float())
         return out, ctrl
 
