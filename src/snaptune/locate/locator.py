@@ -59,7 +59,7 @@ class LocatorNet(ResidualUNet):
         size = x.shape[2:]
         m = 2**self.cfg.levels
         pad = [p for n in reversed(size) for p in (0, (-n) % m)]
-        logits = F.interpolate(self.head(self.decode(F.pad(x, pad))[0]), scale_factor=2, mode="trilinear", align_corners=False)[:, 0]
+        logits = F.interpolate(self.head(self.decode(self.encode(F.pad(x, pad)))[0]), scale_factor=2, mode="trilinear", align_corners=False)[:, 0]
         return logits[:, : size[0], : size[1], : size[2]]
 
 

@@ -42,7 +42,7 @@ class ResidualBlock(nn.Module):
 
 
 class ResidualUNet(nn.Module):
-    """Residual encoder/decoder with skips; :meth:`decode` returns the decoder features, finest first.
+    """Residual encoder/decoder with skips: ``decode(encode(x))`` gives the decoder features, finest first.
 
     Shared by the snap network and the locator (:mod:`snaptune.locate.locator`)."""
 
@@ -61,9 +61,9 @@ class ResidualUNet(nn.Module):
             skips.append(block(skips[-1]))
         return skips
 
-    def decode(self, image: torch.Tensor, skips: list[torch.Tensor] | None = None) -> list[torch.Tensor]:
-        """Decoder features, finest first (``skips``: :meth:`encode`'s output, if already computed)."""
-        skips = list(self.encode(image) if skips is None else skips)
+    def decode(self, skips: list[torch.Tensor]) -> list[torch.Tensor]:
+        """Decoder features, finest first, from :meth:`encode`'s output."""
+        skips = list(skips)
         x = skips.pop()
         decoded = []
         for up, block in zip(self.up, self.dec):
@@ -92,12 +92,11 @@ class SnapUNet(ResidualUNet):
         if self.affine is not None:
             nn.init.zeros_(self.affine.weight)
             nn.init.zeros_(self.affine.bias)
-        self.levels = levels
 
     def forward(self, image: torch.Tensor, control_shape: tuple[int, int, int], spacing: int, crop_size: int) -> tuple[list[torch.Tensor], torch.Tensor | None]:
         """(control values from the finest head first, then the deep-supervision heads; (B, 12) affine parameters or None)."""
         skips = self.encode(image)
-        decoded = self.decode(image, skips)
+        decoded = self.decode(skips)
         points = control_points_normalised(control_shape, spacing, crop_size, image.device, image.dtype)
         outs = []
         for k in range(self.n_heads):
