@@ -1,12 +1,20 @@
-"""Shared fixtures: templates are built once per session (they are deterministic)."""
+"""Shared fixtures: templates are built once per session (they are deterministic); every test starts
+from the same random state, so a random draw that exposes a bug fails every run, not one in many."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from snaptune.mesh import CellBlock, Component, Mesh
 from snaptune.template import TemplateParams, build_template
+
+
+@pytest.fixture(autouse=True)
+def _seeded() -> None:
+    torch.manual_seed(0)
+    np.random.seed(0)
 
 
 @pytest.fixture(scope="session")
