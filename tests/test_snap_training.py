@@ -7,6 +7,7 @@ import torch
 from snaptune.geometry.grid import ImageGrid
 from conftest import fast_phantoms
 from snaptune.snap.config import TrainConfig
+from snaptune.snap.inference import load_model
 from snaptune.snap.model import SnapModel
 from snaptune.snap.network import SnapUNet
 from snaptune.snap.preprocess import normalise, resample
@@ -134,6 +135,27 @@ def test_fine_tuning_adds_an_affine_head_to_a_model_trained_without_one(data, tm
     assert train(cfg, data, tmp_path / "aff", progress=False)["step"] == 1
     with pytest.raises(ValueError, match="does not fit this network"):
         train(cfg.model_copy(update={"base_width": 6}), data, tmp_path / "wide", progress=False)
+
+
+@pytest.mark.parametrize("factor", [2, 3])
+def test_widening_the_shipped_model_keeps_its_function(factor):
+    """Net2Net: the shipped snap-vol grown to factor x its base width predicts the same mesh and affine map."""
+    old = load_model()
+    cfg = old.cfg.model_copy(update={"base_width": factor * old.cfg.base_width})
+    wide = SnapModel(cfg).eval()
+    init_weights(wide, old.state_dict(), "shipped snap-vol")
+    assert sum(p.numel() for p in wide.net.parameters()) > 3 * sum(p.numel() for p in old.net.parameters())
+    x = torch.rand(1, 1, cfg.input_size, cfg.input_size, cfg.input_size)
+    crop = old.reference_crop([10.0, -20.0, 30.0])
+    with torch.no_grad():
+        (ctrl_old, aff_old), (ctrl_new, aff_new) = (m.net(x, m.control.shape, m.control.spacing, 128) for m in (old, wide))
+        v_old, v_new = old(x, crop)[0][0], wide(x, crop)[0][0]
+    assert aff_old.abs().max() > 0.01 and torch.allclose(aff_new, aff_old, atol=1e-4)
+    for a, b in zip(ctrl_old, ctrl_new):
+        assert a.abs().max() > 0.1 and torch.allclose(a, b, atol=1e-4)
+    assert (v_new - v_old).norm(dim=1).max() < 1e-3  # mm
+    with pytest.raises(ValueError, match="whole multiple"):
+        init_weights(SnapModel(old.cfg.model_copy(update={"base_width": 12})), old.state_dict(), "shipped snap-vol")
 
 
 def test_device_cuda_trains_on_a_gpu_or_is_a_clear_error(data, tmp_path):

@@ -29,7 +29,7 @@ class TrainConfig(StageConfig):
     lambda_edge: float = Field(0.01, ge=0.0, description="lambda_5 (surface)")
     lr: float = Field(1e-4, gt=0.0, description="initial Adam learning rate")
     lr_schedule: Literal["constant", "poly"] = Field("poly", description="poly: lr (1 - step/total)^0.9 (nnU-Net)")
-    init: str | None = Field(None, description="checkpoint whose model weights start the run (fine-tuning, e.g. surface from vol)")
+    init: str | None = Field(None, description="checkpoint whose model weights start the run (fine-tuning, e.g. surface from vol; a smaller base_width that divides this one is widened)")
     epochs: int = Field(8000, ge=1)
     steps_per_epoch: int = Field(0, ge=0, description="0: one step per training case")
     jitter_mm: float = Field(5.0, ge=0.0, description="std of the Gaussian crop-centre jitter")

@@ -26,6 +26,7 @@ from ..training import RunLog, init_distributed, learning_rate, load_checkpoint,
 from .config import TrainConfig
 from .data import TrainingCase, draw_crop, load_cases, split
 from .model import REFERENCE_SIZE, SnapModel
+from .widen import widen_state
 
 LOG_FIELDS = ["step", "epoch", "loss", "chamfer_mm2", "reg", "val_cd_mm", "lr", "seconds"]
 
@@ -52,11 +53,12 @@ def validation_cd(model: SnapModel, cases: list[TrainingCase]) -> float:
 
 
 def init_weights(model: SnapModel, state: dict, source: str) -> None:
-    """Load ``state`` into ``model``; only a new affine head may be missing (it starts at the identity)."""
-    hint = "use one trained with the same base_width, levels and deep_supervision"
+    """Load ``state`` into ``model``: a new affine head may be missing (it starts at the identity), and a
+    checkpoint of a base width that divides this network's is widened function-preservingly (:mod:`.widen`)."""
+    hint = "use one trained with the same levels and deep_supervision and a base_width that divides this one"
     try:
-        missing, unexpected = model.load_state_dict(state, strict=False)
-    except RuntimeError as err:  # a tensor of another shape
+        missing, unexpected = model.load_state_dict(widen_state(state, model.net), strict=False)
+    except (RuntimeError, ValueError) as err:  # a tensor of another shape
         raise ValueError(f"init checkpoint {source} does not fit this network ({str(err).splitlines()[-1].strip()}); {hint}") from None
     missing = [k for k in missing if not k.startswith("net.affine.")]
     if missing or unexpected:
