@@ -7,7 +7,6 @@ import torch
 from snaptune.geometry.grid import ImageGrid
 from conftest import fast_phantoms
 from snaptune.snap.config import TrainConfig
-from snaptune.snap.inference import load_model
 from snaptune.snap.model import SnapModel
 from snaptune.snap.network import SnapUNet
 from snaptune.snap.preprocess import normalise, resample
@@ -138,24 +137,28 @@ def test_fine_tuning_adds_an_affine_head_to_a_model_trained_without_one(data, tm
 
 
 @pytest.mark.parametrize("factor", [2, 3])
-def test_widening_the_shipped_model_keeps_its_function(factor):
-    """Net2Net: the shipped snap-vol grown to factor x its base width predicts the same mesh and affine map."""
-    old = load_model()
-    cfg = old.cfg.model_copy(update={"base_width": factor * old.cfg.base_width})
-    wide = SnapModel(cfg).eval()
-    init_weights(wide, old.state_dict(), "shipped snap-vol")
+def test_widening_keeps_the_network_function(factor):
+    """Net2Net: a network grown to factor x its base width predicts the same control values, affine map and mesh."""
+    cfg = TrainConfig(**{**TINY, "affine": True, "deep_supervision": 2, "levels": 4})
+    old = SnapModel(cfg).eval()
+    with torch.no_grad():  # heads start at zero: give them (and every norm) values, so each path counts
+        for name, p in old.net.named_parameters():
+            if name.startswith(("heads", "affine")) or "norm" in name:
+                p.add_(torch.randn_like(p) * 0.2)
+    wide = SnapModel(cfg.model_copy(update={"base_width": factor * cfg.base_width})).eval()
+    init_weights(wide, old.state_dict(), "base-4 model")
     assert sum(p.numel() for p in wide.net.parameters()) > 3 * sum(p.numel() for p in old.net.parameters())
-    x = torch.rand(1, 1, cfg.input_size, cfg.input_size, cfg.input_size)
-    crop = old.reference_crop([10.0, -20.0, 30.0])
+    x, crop = torch.rand(1, 1, 32, 32, 32), old.reference_crop([10.0, -20.0, 30.0])
     with torch.no_grad():
         (ctrl_old, aff_old), (ctrl_new, aff_new) = (m.net(x, m.control.shape, m.control.spacing, 128) for m in (old, wide))
         v_old, v_new = old(x, crop)[0][0], wide(x, crop)[0][0]
-    assert aff_old.abs().max() > 0.01 and torch.allclose(aff_new, aff_old, atol=1e-4)
+    assert aff_old.abs().max() > 0.01 and torch.allclose(aff_new, aff_old, atol=1e-5)
+    assert len(ctrl_new) == 3
     for a, b in zip(ctrl_old, ctrl_new):
-        assert a.abs().max() > 0.1 and torch.allclose(a, b, atol=1e-4)
+        assert a.abs().max() > 0.1 and torch.allclose(a, b, atol=1e-5)
     assert (v_new - v_old).norm(dim=1).max() < 1e-3  # mm
     with pytest.raises(ValueError, match="whole multiple"):
-        init_weights(SnapModel(old.cfg.model_copy(update={"base_width": 12})), old.state_dict(), "shipped snap-vol")
+        init_weights(SnapModel(cfg.model_copy(update={"base_width": 6})), old.state_dict(), "base-4 model")
 
 
 def test_device_cuda_trains_on_a_gpu_or_is_a_clear_error(data, tmp_path):
