@@ -27,8 +27,6 @@ def _index(new: int, old: int, parts: int = 1, inner: int = 1) -> torch.Tensor:
 
     Each block holds ``old // parts`` channels of ``inner`` consecutive entries (the flattened
     2³ cells of the affine head's input), widened to ``new // parts`` channels."""
-    if new == old:
-        return torch.arange(new)
     if new % old:
         raise ValueError(f"cannot widen {old} channels to {new}: the new width must be a whole multiple")
     c_old, c_new = old // (parts * inner), new // (parts * inner)
